@@ -1,0 +1,68 @@
+cmake_minimum_required(VERSION 3.25)
+project(evo VERSION 0.1.0 DESCRIPTION "GPU evolution of walking controllers" LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+# --- CUDA backend: AUTO builds it when nvcc is found (PATH, then /usr/local/cuda) ---
+set(EVO_CUDA AUTO CACHE STRING "Build the CUDA backend: AUTO, ON or OFF")
+set_property(CACHE EVO_CUDA PROPERTY STRINGS AUTO ON OFF)
+set(EVO_HAVE_CUDA OFF)
+if(NOT EVO_CUDA STREQUAL "OFF")
+  if(NOT CMAKE_CUDA_COMPILER AND NOT DEFINED ENV{CUDACXX})
+    find_program(EVO_NVCC nvcc HINTS /usr/local/cuda/bin)
+    if(EVO_NVCC)
+      set(CMAKE_CUDA_COMPILER ${EVO_NVCC})
+    endif()
+  endif()
+  include(CheckLanguage)
+  check_language(CUDA)
+  if(CMAKE_CUDA_COMPILER)
+    # sm_90 machine code (H100/H200) plus compute_90 PTX for newer cards
+    if(NOT CMAKE_CUDA_ARCHITECTURES)
+      set(CMAKE_CUDA_ARCHITECTURES 90-real 90-virtual)
+    endif()
+    enable_language(CUDA)
+    set(CMAKE_CUDA_STANDARD 20)
+    set(CMAKE_CUDA_STANDARD_REQUIRED ON)
+    set(CMAKE_CUDA_RUNTIME_LIBRARY Static)
+    find_package(CUDAToolkit REQUIRED)
+    set(EVO_HAVE_CUDA ON)
+  elseif(EVO_CUDA STREQUAL "ON")
+    message(FATAL_ERROR "EVO_CUDA=ON but no CUDA compiler was found (looked on PATH and in /usr/local/cuda/bin)")
+  endif()
+endif()
+if(EVO_HAVE_CUDA)
+  message(STATUS "evo: CUDA backend ON (${CMAKE_CUDA_COMPILER}, architectures ${CMAKE_CUDA_ARCHITECTURES})")
+else()
+  message(STATUS "evo: CUDA backend OFF (CPU only)")
+endif()
+
+# bit-identical arithmetic on both compilers: no contraction of a*b+c into fma
+add_compile_options(
+  "$<$<COMPILE_LANGUAGE:CXX>:-ffp-contract=off;-Wall;-Wextra>"
+  "$<$<COMPILE_LANGUAGE:CUDA>:--fmad=false;-Xcompiler=-ffp-contract=off,-Wall;--expt-relaxed-constexpr>")
+
+# --- dependencies: Debian 12 packages (deploy/install-deps.sh) ---
+find_package(Threads REQUIRED)
+find_package(spdlog CONFIG REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+find_package(nlohmann_json CONFIG REQUIRED)
+find_path(RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)
+add_library(Random123 INTERFACE)
+target_include_directories(Random123 SYSTEM INTERFACE ${RANDOM123_INCLUDE_DIR})
+
+add_subdirectory(common)
+add_subdirectory(kernels)
+add_subdirectory(server)
+
+include(CTest)
+if(BUILD_TESTING)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,121 @@
+#include "evo/job_spec.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+namespace evo {
+namespace {
+
+std::string str(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
+}
+
+Status out_of_range(const char* field, double value, const std::string& limit) {
+  return invalid_argument(std::string(field) + " = " + str(value) + " is out of range: must be " + limit);
+}
+
+// the 32-bit threshold below which a uniform word fires with probability p in [0, 1]
+std::uint64_t probability_threshold(float p) {
+  return static_cast<std::uint64_t>(std::llround(static_cast<double>(p) * 4294967296.0));
+}
+
+Status check_unit_interval(const char* field, float v) {
+  if (!(v >= 0.0f && v <= 1.0f)) return out_of_range(field, v, "a probability in [0, 1]");
+  return Status::ok();
+}
+
+}  // namespace
+
+Expected<JobModel> compile_job(const JobSpec& spec) {
+  JobModel m{};
+  m.spec = spec;
+
+  const auto task = analytic_function_from_name(spec.task);
+  if (!task) {
+    return invalid_argument("task = \"" + spec.task +
+                            "\" is not a known task: must be one of sphere, rastrigin, rosenbrock, ackley");
+  }
+  m.task = *task;
+
+  if (spec.dimensions < 1 || spec.dimensions > kMaxDimensions) {
+    return out_of_range("dimensions", spec.dimensions, "in [1, " + str(kMaxDimensions) + "]");
+  }
+  m.length = spec.dimensions;
+  m.row_stride = (spec.dimensions + kRowAlignFloats - 1) / kRowAlignFloats * kRowAlignFloats;
+
+  const EsParams& es = spec.es;
+  if (es.population < 2 || es.population > kMaxPopulation) {
+    return out_of_range("es.population", es.population, "in [2, " + str(kMaxPopulation) + "]");
+  }
+  if (es.offspring < 0 || es.offspring > kMaxPopulation) {
+    return out_of_range("es.offspring", es.offspring,
+                        "in [1, " + str(kMaxPopulation) + "], or 0 for the population size");
+  }
+  m.mu = es.population;
+  m.lambda = es.offspring == 0 ? es.population : es.offspring;
+  m.slots = m.mu + m.lambda + 1;
+
+  EVO_RETURN_IF_ERROR(check_unit_interval("es.crossover_rate", es.crossover_rate));
+  EVO_RETURN_IF_ERROR(check_unit_interval("es.mutation_rate", es.mutation_rate));
+  EVO_RETURN_IF_ERROR(check_unit_interval("es.elite_fraction", es.elite_fraction));
+  if (!(es.mutation_sigma >= 0.0f && es.mutation_sigma <= kMaxBound)) {
+    return out_of_range("es.mutation_sigma", es.mutation_sigma, "finite and in [0, " + str(kMaxBound) + "]");
+  }
+  m.crossover_threshold = probability_threshold(es.crossover_rate);
+  m.mutation_threshold = probability_threshold(es.mutation_rate);
+  m.mutation_sigma = es.mutation_sigma;
+  m.elite_count = static_cast<int>(std::floor(static_cast<double>(es.elite_fraction) * m.mu));
+  m.shaping = es.shaping;
+
+  const double box = analytic_default_bound(m.task);
+  m.lower = spec.lower.value_or(static_cast<float>(-box));
+  m.upper = spec.upper.value_or(static_cast<float>(box));
+  if (!(std::fabs(m.lower) <= kMaxBound)) return out_of_range("lower", m.lower, "finite and in [-1e18, 1e18]");
+  if (!(std::fabs(m.upper) <= kMaxBound)) return out_of_range("upper", m.upper, "finite and in [-1e18, 1e18]");
+  if (!(m.lower < m.upper)) {
+    return invalid_argument("lower = " + str(m.lower) + " is out of range: must be below upper = " + str(m.upper));
+  }
+
+  m.init = spec.init;
+  m.init_mean = 0.5f * m.lower + 0.5f * m.upper;
+  m.init_sigma = spec.init_sigma.value_or((m.upper - m.lower) / 6.0f);
+  if (!(m.init_sigma > 0.0f && m.init_sigma <= kMaxBound)) {
+    return out_of_range("init_sigma", m.init_sigma, "finite and in (0, 1e18]");
+  }
+
+  if (spec.generations < 1 || spec.generations > kMaxGenerations) {
+    return out_of_range("generations", static_cast<double>(spec.generations), "in [1, " + str(kMaxGenerations) + "]");
+  }
+  m.generations = spec.generations;
+  if (spec.target_fitness && !std::isfinite(*spec.target_fitness)) {
+    return out_of_range("target_fitness", *spec.target_fitness, "finite");
+  }
+  m.target_fitness = spec.target_fitness;
+  m.seed = spec.seed;
+  m.backend = spec.backend;
+  if (spec.threads < 0 || spec.threads > kMaxThreads) {
+    return out_of_range("threads", spec.threads, "in [0, " + str(kMaxThreads) + "], 0 for one per core");
+  }
+  m.threads = spec.threads;
+  return m;
+}
+
+const char* shaping_name(Shaping s) { return s == Shaping::kMinMax ? "minmax" : "rank"; }
+
+const char* init_distribution_name(InitDistribution d) {
+  return d == InitDistribution::kUniform ? "uniform" : "normal";
+}
+
+const char* backend_name(Backend b) {
+  switch (b) {
+    case Backend::kAuto: return "auto";
+    case Backend::kCpu: return "cpu";
+    case Backend::kCuda: return "cuda";
+  }
+  return "unknown";
+}
+
+}  // namespace evo

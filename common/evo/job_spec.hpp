@@ -1,0 +1,104 @@
+// A job as the user describes it (JobSpec), and as the engine runs it (JobModel).
+//
+// compile_job() is the one place where user input is checked: every later stage takes a
+// JobModel and may assume its fields are in range (MuJoCo's spec -> model split).
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "evo/analytic.hpp"
+#include "evo/status.hpp"
+
+namespace evo {
+
+// How fitness becomes roulette-wheel weight.
+enum class Shaping {
+  kMinMax,  // (f - min) / (max - min): the paper's standardisation
+  kRank,    // linear rank: best of n finite gets n, worst gets 1
+};
+
+// How the first population is drawn.
+enum class InitDistribution {
+  kUniform,  // uniform in [lower, upper]
+  kNormal,   // N((lower + upper) / 2, init_sigma^2), clamped to the bounds
+};
+
+// Where the population lives and the operators run.
+enum class Backend {
+  kAuto,  // CUDA when a device is present, else CPU
+  kCpu,
+  kCuda,
+};
+
+// Evolution-strategy hyperparameters, with the paper's defaults.
+struct EsParams {
+  int population = 100;         // mu: parents kept each generation
+  int offspring = 0;            // lambda: children bred each generation; 0 means mu
+  float crossover_rate = 0.7f;  // probability that a pair is recombined rather than copied
+  float mutation_rate = 0.01f;  // probability that one gene is perturbed
+  float mutation_sigma = 0.1f;  // standard deviation of a gene's perturbation, in gene units
+  float elite_fraction = 0.2f;  // floor(elite_fraction * mu) best of parents + offspring survive
+  Shaping shaping = Shaping::kMinMax;
+};
+
+// Everything a user chooses about a job of the ES engine on an analytic task.
+struct JobSpec {
+  std::string task = "sphere";  // sphere, rastrigin, rosenbrock, ackley
+  int dimensions = 30;          // genome length L
+  std::optional<float> lower;  // gene bounds; unset: the task's customary box
+  std::optional<float> upper;
+  InitDistribution init = InitDistribution::kUniform;
+  std::optional<float> init_sigma;  // unset: (upper - lower) / 6
+  EsParams es;
+  std::int64_t generations = 100;       // budget: stop after this many generations
+  std::optional<float> target_fitness;  // budget: stop once the best fitness reaches this
+  std::uint64_t seed = 1;
+  Backend backend = Backend::kAuto;
+  int threads = 0;  // CPU backend worker threads; 0: one per core
+};
+
+// Limits of the fields of JobSpec, quoted in error messages.
+inline constexpr int kMaxPopulation = 1 << 24;
+inline constexpr int kMaxDimensions = 1 << 28;
+inline constexpr std::int64_t kMaxGenerations = (std::int64_t{1} << 31) - 1;
+inline constexpr float kMaxBound = 1e18f;
+inline constexpr int kMaxThreads = 1024;
+
+// Rows of the genome matrix are padded to this many floats (128 bytes); see population.hpp.
+inline constexpr int kRowAlignFloats = 32;
+
+// A validated job: sizes derived, probabilities turned into integer thresholds.
+struct JobModel {
+  AnalyticFunction task;
+  int mu;           // parents
+  int lambda;       // offspring per generation
+  int length;       // genes per genome, L
+  int row_stride;   // floats between consecutive genomes (L rounded up to kRowAlignFloats)
+  int slots;        // genome rows held: mu + lambda + 1 (the champion's row is pinned)
+  int elite_count;  // floor(elite_fraction * mu)
+  float lower, upper;
+  InitDistribution init;
+  float init_mean, init_sigma;
+  float mutation_sigma;
+  std::uint64_t crossover_threshold;  // a pair recombines when its 32-bit draw is below this
+  std::uint64_t mutation_threshold;   // a gene mutates when its 32-bit draw is below this
+  Shaping shaping;
+  std::int64_t generations;
+  std::optional<float> target_fitness;
+  std::uint64_t seed;
+  Backend backend;
+  int threads;
+  JobSpec spec;  // what the user asked for, kept for provenance
+};
+
+// Checks every field of `spec` and derives the model; errors name the field, the value and the limit.
+Expected<JobModel> compile_job(const JobSpec& spec);
+
+// Lower-case names used in specs and messages.
+const char* shaping_name(Shaping s);
+const char* init_distribution_name(InitDistribution d);
+const char* backend_name(Backend b);
+
+}  // namespace evo

@@ -1,0 +1,88 @@
+// Status and Expected<T>: how errors cross module boundaries (never exceptions).
+#pragma once
+
+#include <string>
+#include <utility>
+#include <variant>
+
+namespace evo {
+
+// Error classes, chosen to map one-to-one onto gRPC status codes later.
+enum class StatusCode {
+  kOk,
+  kInvalidArgument,
+  kNotFound,
+  kFailedPrecondition,
+  kResourceExhausted,
+  kUnavailable,
+  kInternal,
+};
+
+// A success, or an error code with a message that says what went wrong and what the limit was.
+class [[nodiscard]] Status {
+ public:
+  Status() = default;
+  Status(StatusCode code, std::string message) : code_(code), message_(std::move(message)) {}
+
+  // the success value.
+  static Status ok() { return {}; }
+
+  bool is_ok() const { return code_ == StatusCode::kOk; }
+  StatusCode code() const { return code_; }
+  const std::string& message() const { return message_; }
+
+ private:
+  StatusCode code_ = StatusCode::kOk;
+  std::string message_;
+};
+
+// Shorthands for the error codes used most.
+inline Status invalid_argument(std::string message) {
+  return {StatusCode::kInvalidArgument, std::move(message)};
+}
+inline Status resource_exhausted(std::string message) {
+  return {StatusCode::kResourceExhausted, std::move(message)};
+}
+inline Status internal_error(std::string message) {
+  return {StatusCode::kInternal, std::move(message)};
+}
+inline Status unavailable(std::string message) {
+  return {StatusCode::kUnavailable, std::move(message)};
+}
+
+// The name of a status code, for messages and logs.
+const char* status_code_name(StatusCode code);
+
+// A value of type T, or the Status that explains why there is none.
+template <class T>
+class [[nodiscard]] Expected {
+ public:
+  Expected(T value) : state_(std::move(value)) {}  // NOLINT: implicit by design
+  Expected(Status error) : state_(std::move(error)) {}  // NOLINT: implicit by design
+
+  bool has_value() const { return state_.index() == 0; }
+  explicit operator bool() const { return has_value(); }
+
+  T& value() & { return std::get<0>(state_); }
+  const T& value() const& { return std::get<0>(state_); }
+  T&& value() && { return std::get<0>(std::move(state_)); }
+  T& operator*() & { return value(); }
+  const T& operator*() const& { return value(); }
+  T* operator->() { return &value(); }
+  const T* operator->() const { return &value(); }
+
+  // the error; only valid when has_value() is false.
+  const Status& status() const { return std::get<1>(state_); }
+
+ private:
+  std::variant<T, Status> state_;
+};
+
+}  // namespace evo
+
+// Returns from the enclosing function when a Status-valued expression fails.
+#define EVO_RETURN_IF_ERROR(expr)          \
+  do {                                     \
+    ::evo::Status evo_status_ = (expr);    \
+    if (!evo_status_.is_ok()) return evo_status_; \
+  } while (0)

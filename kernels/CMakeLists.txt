@@ -1,0 +1,21 @@
+# The ES operators: each CUDA kernel beside its CPU reference, and the engines that run them.
+add_library(evo_kernels STATIC
+  es/breed_ref.cpp
+  es/engine.cpp
+  es/host_state.cpp
+  es/population.cpp
+  es/replace_ref.cpp
+  tasks/analytic_ref.cpp)
+target_include_directories(evo_kernels PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(evo_kernels PUBLIC evo_common PRIVATE spdlog::spdlog)
+if(EVO_HAVE_CUDA)
+  target_sources(evo_kernels PRIVATE
+    es/breed.cu
+    es/engine_cuda.cu
+    es/replace.cu
+    tasks/analytic.cu)
+  target_compile_definitions(evo_kernels PUBLIC EVO_HAVE_CUDA=1)
+  target_link_libraries(evo_kernels PUBLIC CUDA::cudart_static)
+else()
+  target_sources(evo_kernels PRIVATE es/engine_no_cuda.cpp)
+endif()

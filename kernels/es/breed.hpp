@@ -1,0 +1,81 @@
+// Initialisation and breeding (one-point crossover + per-gene Gaussian mutation).
+//
+// Crossover and mutation are one operator here: both touch every gene of every child
+// once, so fusing them makes breeding a single pass over memory (read the parent's
+// gene, write the child's) instead of two. Work is split into quads of 4 genes, the
+// unit of a 16-byte load; the draws are keyed per gene, so the split changes nothing.
+#pragma once
+
+#include <cstdint>
+
+#include "es/population.hpp"
+#include "evo/hd.hpp"
+#include "evo/rng.hpp"
+#include "evo/status.hpp"
+#include "gpu/stream.hpp"
+
+namespace evo::es {
+
+// Four consecutive genes.
+struct Quad {
+  float v[4];
+};
+
+EVO_HD float clamp_gene(const EsConstants& c, float x) { return x < c.lower ? c.lower : (x > c.upper ? c.upper : x); }
+
+// Genes 4q .. 4q + 3 of initial individual i (generation 0); padding past L is 0.
+EVO_HD Quad init_quad(const EsConstants& c, int i, int q) {
+  Quad out;
+  const Draw d = philox_draw(c.seed, 0, static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(q),
+                             Purpose::kInitUniform);
+  const float range = c.upper - c.lower;
+  for (int t = 0; t < 4; ++t) {
+    const int k = 4 * q + t;
+    float x = 0.0f;
+    if (k < c.length) {
+      if (c.init == InitDistribution::kUniform) {
+        x = c.lower + unit_float(d.w[t]) * range;
+      } else {
+        const double z = normal_draw(c.seed, 0, static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(k),
+                                     Purpose::kInitNormal);
+        x = c.init_mean + c.init_sigma * static_cast<float>(z);
+      }
+      x = clamp_gene(c, x);
+    }
+    out.v[t] = x;
+  }
+  return out;
+}
+
+// Mutates quad q of offspring j of generation g in place: each gene fires with the
+// mutation rate and then moves by sigma * N(0, 1), clamped to the bounds.
+EVO_HD void mutate_quad(const EsConstants& c, std::uint32_t g, int j, int q, Quad& x) {
+  const Draw gate = philox_draw(c.seed, g, static_cast<std::uint32_t>(j), static_cast<std::uint32_t>(q),
+                                Purpose::kMutateGate);
+  for (int t = 0; t < 4; ++t) {
+    const int k = 4 * q + t;
+    if (k >= c.length) {
+      x.v[t] = 0.0f;
+    } else if (gate.w[t] < c.mutation_threshold) {
+      const double z = normal_draw(c.seed, g, static_cast<std::uint32_t>(j), static_cast<std::uint32_t>(k),
+                                   Purpose::kMutateNormal);
+      x.v[t] = clamp_gene(c, x.v[t] + c.mutation_sigma * static_cast<float>(z));
+    }
+  }
+}
+
+// Quads per genome row.
+EVO_HD int quads_per_row(const EsConstants& c) { return c.row_stride / 4; }
+
+// Fills the first mu rows with the initial population and sets offspring_slot[i] = i
+// (so that evaluation and replacement treat generation 0 as mu offspring of nobody).
+void init_population_ref(const EsConstants& c, PopulationView& v, int threads);
+
+// Breeds the lambda offspring of generation g from the plan into their rows.
+void breed_ref(const EsConstants& c, PopulationView& v, std::uint32_t g, int threads);
+
+// CUDA versions: same results; block = threads per block (a launch shape, tuned).
+Status init_population_cuda(const EsConstants& c, PopulationView& v, gpu::Stream stream, int block);
+Status breed_cuda(const EsConstants& c, PopulationView& v, std::uint32_t g, gpu::Stream stream, int block);
+
+}  // namespace evo::es

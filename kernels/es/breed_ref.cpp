@@ -1,0 +1,38 @@
+// CPU reference of initialisation and breeding.
+#include "es/breed.hpp"
+#include "evo/parallel.hpp"
+
+namespace evo::es {
+
+void init_population_ref(const EsConstants& c, PopulationView& v, int threads) {
+  const int nq = quads_per_row(c);
+  parallel_for(c.mu, threads, [&](int i) {
+    float* row = v.genes + static_cast<std::size_t>(i) * c.row_stride;
+    for (int q = 0; q < nq; ++q) {
+      const Quad x = init_quad(c, i, q);
+      for (int t = 0; t < 4; ++t) row[4 * q + t] = x.v[t];
+    }
+    v.offspring_slot[i] = i;
+  });
+}
+
+void breed_ref(const EsConstants& c, PopulationView& v, std::uint32_t g, int threads) {
+  const int nq = quads_per_row(c);
+  parallel_for(c.lambda, threads, [&](int j) {
+    const float* a = v.genes + static_cast<std::size_t>(v.plan_a[j]) * c.row_stride;
+    const float* b = v.genes + static_cast<std::size_t>(v.plan_b[j]) * c.row_stride;
+    const int cut = v.plan_cut[j];
+    float* child = v.genes + static_cast<std::size_t>(v.offspring_slot[j]) * c.row_stride;
+    for (int q = 0; q < nq; ++q) {
+      Quad x;
+      for (int t = 0; t < 4; ++t) {
+        const int k = 4 * q + t;
+        x.v[t] = k < cut ? a[k] : b[k];
+      }
+      mutate_quad(c, g, j, q, x);
+      for (int t = 0; t < 4; ++t) child[4 * q + t] = x.v[t];
+    }
+  });
+}
+
+}  // namespace evo::es

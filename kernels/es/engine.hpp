@@ -1,0 +1,91 @@
+// The ES engine: one job's population on one backend, driven ask / evaluate / tell.
+//
+//   auto engine = make_engine(model);          // allocates everything the job needs
+//   engine->start();                           // generation 0: init, evaluate, rank
+//   while (...) { engine->ask(); engine->evaluate(); auto stats = engine->tell(); }
+//
+// Both backends run the same operators (init, breed, replace) on the same layout and
+// give bit-identical state after every phase; only the stats cross to the host.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "es/population.hpp"
+#include "evo/job_spec.hpp"
+#include "evo/status.hpp"
+
+namespace evo::es {
+
+// Launch shapes of the CUDA kernels; 0 means "time the candidates once and keep the
+// fastest" (the paper's section 3.4.1). Results never depend on these.
+struct LaunchShape {
+  int breed_block = 0;      // threads per block of init and breeding
+  int evaluate_warps = 0;   // warps per block of the analytic evaluation
+};
+
+// The full state of a population in logical order, copied to the host (tests, checkpoints).
+struct Snapshot {
+  std::int64_t generation = 0;
+  std::vector<std::int32_t> parent_slot;  // [mu]
+  std::vector<float> parent_fitness;      // [mu]
+  std::vector<float> parent_genes;        // [mu x L], parent i's genome at i * L
+  std::vector<std::int32_t> plan_a, plan_b, plan_cut, offspring_slot;  // [lambda] next breeding
+  std::vector<float> offspring_fitness;   // [lambda] last evaluated offspring
+  std::vector<float> offspring_genes;     // [lambda x L] rows offspring_slot, as they are now
+  Champion champion{};
+  std::vector<float> champion_genes;      // [L], empty before a finite fitness
+  GenerationStats stats{};
+};
+
+// One job's population and operators on a backend.
+class Engine {
+ public:
+  virtual ~Engine() = default;
+
+  // "cpu" or "cuda".
+  virtual const char* backend() const = 0;
+  // the device or processor the engine runs on, in words.
+  virtual std::string device() const = 0;
+  // the launch shapes in use (for CPU, zeros).
+  virtual LaunchShape launch_shape() const = 0;
+
+  // Draws, evaluates and ranks generation 0, and plans generation 1's breeding.
+  virtual Expected<GenerationStats> start() = 0;
+  // Breeds the next generation's offspring (selection was planned by the last tell).
+  virtual Status ask() = 0;
+  // Evaluates the offspring on the job's task.
+  virtual Status evaluate() = 0;
+  // Replacement, statistics, and the next generation's selection.
+  virtual Expected<GenerationStats> tell() = 0;
+
+  // ask + evaluate + tell.
+  Expected<GenerationStats> step();
+
+  // A host copy of the whole state.
+  virtual Expected<Snapshot> snapshot() = 0;
+};
+
+// The engine for a compiled job on the backend it asks for (auto: CUDA when usable).
+// Refuses, naming the bytes needed and free, a job whose state does not fit.
+Expected<std::unique_ptr<Engine>> make_engine(const JobModel& m, const LaunchShape& shape = {});
+
+// The backends this build has, e.g. "cpu" or "cpu, cuda".
+std::string compiled_backends();
+
+// Whether a CUDA device is usable now (false in a CPU-only build).
+bool cuda_device_available();
+
+// Bytes of state a job holds on its backend, genomes included (CUDA adds sort scratch).
+std::uint64_t state_bytes(const EsConstants& c);
+
+// Builds the snapshot from host copies of the state arrays.
+Snapshot make_snapshot(const EsConstants& c, std::int64_t generation, const PopulationView& host);
+
+// Engines of each backend (make_engine picks one).
+Expected<std::unique_ptr<Engine>> make_cpu_engine(const JobModel& m);
+Expected<std::unique_ptr<Engine>> make_cuda_engine(const JobModel& m, const LaunchShape& shape);
+
+}  // namespace evo::es

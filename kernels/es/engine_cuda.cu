@@ -1,0 +1,247 @@
+// The CUDA engine: the population resident in one device allocation, every operator a
+// kernel on one stream, and only GenerationStats copied back each generation.
+#include <cuda_runtime.h>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "es/breed.hpp"
+#include "es/engine.hpp"
+#include "es/host_state.hpp"
+#include "es/replace.hpp"
+#include "es/stats.hpp"
+#include "gpu/check.cuh"
+#include "tasks/analytic.hpp"
+
+namespace evo::es {
+namespace {
+
+constexpr int kDefaultBreedBlock = 256;
+constexpr int kBreedCandidates[] = {64, 128, 256, 512, 1024};
+constexpr int kEvaluateCandidates[] = {1, 2, 4, 8, 16};
+constexpr int kTuneRepeats = 5;
+constexpr std::size_t kAlign = 256;
+
+std::size_t align_up(std::size_t n) { return (n + kAlign - 1) / kAlign * kAlign; }
+
+// Carves typed arrays out of one allocation; first pass only counts (base == nullptr).
+class Carver {
+ public:
+  explicit Carver(char* base) : base_(base) {}
+  template <class T>
+  T* take(std::uint64_t count) {
+    T* p = base_ ? reinterpret_cast<T*>(base_ + used_) : nullptr;
+    used_ += align_up(count * sizeof(T));
+    return p;
+  }
+  std::size_t used() const { return used_; }
+
+ private:
+  char* base_;
+  std::size_t used_ = 0;
+};
+
+// Lays the view's arrays (and the sort scratch) out in `carver`.
+void lay_out(const EsConstants& c, Carver& carver, PopulationView& v, void*& scratch, std::uint64_t scratch_bytes) {
+  const PopulationSizes s = population_sizes(c);
+  v.genes = carver.take<float>(s.genes);
+  v.parent_slot = carver.take<std::int32_t>(s.parents);
+  v.next_parent_slot = carver.take<std::int32_t>(s.parents);
+  v.parent_fitness = carver.take<float>(s.parents);
+  v.next_parent_fitness = carver.take<float>(s.parents);
+  v.plan_a = carver.take<std::int32_t>(s.plan);
+  v.plan_b = carver.take<std::int32_t>(s.plan);
+  v.plan_cut = carver.take<std::int32_t>(s.plan);
+  v.offspring_slot = carver.take<std::int32_t>(s.offspring);
+  v.offspring_fitness = carver.take<float>(s.offspring);
+  v.keys = carver.take<std::uint32_t>(s.pool);
+  v.sorted_keys = carver.take<std::uint32_t>(s.pool);
+  v.entries = carver.take<std::int32_t>(s.pool);
+  v.sorted_entries = carver.take<std::int32_t>(s.pool);
+  v.prefix = carver.take<std::uint64_t>(s.pool);
+  v.counts = carver.take<std::int32_t>(s.pool);
+  v.slot_used = carver.take<std::int32_t>(s.slots);
+  v.champion = carver.take<Champion>(1);
+  v.stats = carver.take<GenerationStats>(1);
+  scratch = carver.take<char>(scratch_bytes);
+}
+
+class CudaEngine final : public Engine {
+ public:
+  CudaEngine(const JobModel& m, const EsConstants& c, const LaunchShape& shape) : m_(m), c_(c), shape_(shape) {}
+
+  ~CudaEngine() override {
+    if (stream_) cudaStreamDestroy(stream_);
+    if (arena_) cudaFree(arena_);
+    if (h_stats_) cudaFreeHost(h_stats_);
+    if (start_) cudaEventDestroy(start_);
+    if (stop_) cudaEventDestroy(stop_);
+  }
+
+  // Allocates the job's whole state once; refuses a job that does not fit.
+  Status allocate() {
+    int count = 0;
+    if (cudaGetDeviceCount(&count) != cudaSuccess || count == 0) {
+      return unavailable("backend = cuda, but no CUDA device is usable on this machine");
+    }
+    cudaDeviceProp prop{};
+    EVO_CUDA_RETURN_IF_ERROR(cudaGetDeviceProperties(&prop, 0));
+    device_name_ = prop.name;
+    scratch_bytes_ = replace_cuda_scratch_bytes(c_);
+    Carver counter(nullptr);
+    lay_out(c_, counter, view_, scratch_, scratch_bytes_);
+    std::size_t free_bytes = 0;
+    std::size_t total_bytes = 0;
+    EVO_CUDA_RETURN_IF_ERROR(cudaMemGetInfo(&free_bytes, &total_bytes));
+    if (counter.used() > free_bytes) {
+      return resource_exhausted("the job needs " + std::to_string(counter.used()) + " bytes of device memory (" +
+                                std::to_string(population_sizes(c_).genes * sizeof(float)) + " of them genomes); " +
+                                device_name_ + " has " + std::to_string(free_bytes) + " free of " +
+                                std::to_string(total_bytes));
+    }
+    EVO_CUDA_RETURN_IF_ERROR(cudaMalloc(&arena_, counter.used()));
+    Carver carver(static_cast<char*>(arena_));
+    lay_out(c_, carver, view_, scratch_, scratch_bytes_);
+    EVO_CUDA_RETURN_IF_ERROR(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking));
+    EVO_CUDA_RETURN_IF_ERROR(cudaMallocHost(&h_stats_, sizeof(GenerationStats)));
+    EVO_CUDA_RETURN_IF_ERROR(cudaEventCreate(&start_));
+    EVO_CUDA_RETURN_IF_ERROR(cudaEventCreate(&stop_));
+    EVO_CUDA_RETURN_IF_ERROR(cudaMemsetAsync(arena_, 0, counter.used(), stream_));
+    const Champion none = no_champion();
+    EVO_CUDA_RETURN_IF_ERROR(cudaMemcpyAsync(view_.champion, &none, sizeof none, cudaMemcpyHostToDevice, stream_));
+    EVO_CUDA_RETURN_IF_ERROR(cudaStreamSynchronize(stream_));
+    spdlog::info("cuda engine: {} bytes on {} for mu={} lambda={} L={}", counter.used(), device_name_, c_.mu,
+                 c_.lambda, c_.length);
+    return Status::ok();
+  }
+
+  const char* backend() const override { return "cuda"; }
+  std::string device() const override { return device_name_; }
+  LaunchShape launch_shape() const override { return shape_; }
+
+  Expected<GenerationStats> start() override {
+    EVO_RETURN_IF_ERROR(init_population_cuda(c_, view_, stream_, shape_.breed_block ? shape_.breed_block : kDefaultBreedBlock));
+    EVO_RETURN_IF_ERROR(evaluate_rows(c_.mu));
+    EVO_RETURN_IF_ERROR(replace_cuda(c_, view_, replace_args(c_, 0), scratch_, scratch_bytes_, stream_));
+    generation_ = 0;
+    return fetch_stats();
+  }
+
+  Status ask() override {
+    const auto g = static_cast<std::uint32_t>(generation_ + 1);
+    if (shape_.breed_block == 0) {
+      // breeding is idempotent, so timing it on the real plan changes nothing
+      auto launch = [&](int block) { return breed_cuda(c_, view_, g, stream_, block); };
+      EVO_RETURN_IF_ERROR(tune("breed block", kBreedCandidates, launch, shape_.breed_block));
+    }
+    return breed_cuda(c_, view_, g, stream_, shape_.breed_block);
+  }
+
+  Status evaluate() override { return evaluate_rows(c_.lambda); }
+
+  Expected<GenerationStats> tell() override {
+    const auto g = static_cast<std::uint32_t>(generation_ + 1);
+    EVO_RETURN_IF_ERROR(replace_cuda(c_, view_, replace_args(c_, g), scratch_, scratch_bytes_, stream_));
+    ++generation_;
+    return fetch_stats();
+  }
+
+  Expected<Snapshot> snapshot() override {
+    HostState host(c_);
+    const PopulationSizes s = population_sizes(c_);
+    auto copy = [&](auto* dst, const auto* src, std::uint64_t count) {
+      return gpu::cuda_status(cudaMemcpyAsync(dst, src, count * sizeof(*src), cudaMemcpyDeviceToHost, stream_),
+                              "snapshot copy");
+    };
+    PopulationView& h = host.view;
+    EVO_RETURN_IF_ERROR(copy(h.genes, view_.genes, s.genes));
+    EVO_RETURN_IF_ERROR(copy(h.parent_slot, view_.parent_slot, s.parents));
+    EVO_RETURN_IF_ERROR(copy(h.parent_fitness, view_.parent_fitness, s.parents));
+    EVO_RETURN_IF_ERROR(copy(h.plan_a, view_.plan_a, s.plan));
+    EVO_RETURN_IF_ERROR(copy(h.plan_b, view_.plan_b, s.plan));
+    EVO_RETURN_IF_ERROR(copy(h.plan_cut, view_.plan_cut, s.plan));
+    EVO_RETURN_IF_ERROR(copy(h.offspring_slot, view_.offspring_slot, s.offspring));
+    EVO_RETURN_IF_ERROR(copy(h.offspring_fitness, view_.offspring_fitness, s.offspring));
+    EVO_RETURN_IF_ERROR(copy(h.champion, view_.champion, 1));
+    EVO_RETURN_IF_ERROR(copy(h.stats, view_.stats, 1));
+    EVO_CUDA_RETURN_IF_ERROR(cudaStreamSynchronize(stream_));
+    return make_snapshot(c_, generation_, h);
+  }
+
+ private:
+  Status evaluate_rows(int count) {
+    const tasks::GenomeBatch batch{view_.genes, c_.row_stride, c_.length, view_.offspring_slot, count};
+    if (shape_.evaluate_warps == 0) {
+      auto launch = [&](int warps) {
+        return tasks::evaluate_analytic_cuda(m_.task, batch, view_.offspring_fitness, stream_, warps);
+      };
+      EVO_RETURN_IF_ERROR(tune("evaluate warps", kEvaluateCandidates, launch, shape_.evaluate_warps));
+    }
+    return tasks::evaluate_analytic_cuda(m_.task, batch, view_.offspring_fitness, stream_, shape_.evaluate_warps);
+  }
+
+  // Times each candidate shape (one warm-up, then kTuneRepeats launches) and keeps the fastest.
+  template <std::size_t N, class Launch>
+  Status tune(const char* what, const int (&candidates)[N], Launch launch, int& chosen) {
+    float best_ms = 0.0f;
+    std::string report;
+    for (int candidate : candidates) {
+      EVO_RETURN_IF_ERROR(launch(candidate));
+      EVO_CUDA_RETURN_IF_ERROR(cudaEventRecord(start_, stream_));
+      for (int r = 0; r < kTuneRepeats; ++r) EVO_RETURN_IF_ERROR(launch(candidate));
+      EVO_CUDA_RETURN_IF_ERROR(cudaEventRecord(stop_, stream_));
+      EVO_CUDA_RETURN_IF_ERROR(cudaEventSynchronize(stop_));
+      float ms = 0.0f;
+      EVO_CUDA_RETURN_IF_ERROR(cudaEventElapsedTime(&ms, start_, stop_));
+      ms /= kTuneRepeats;
+      report += fmt::format(" {}:{:.1f}us", candidate, 1000.0f * ms);
+      if (chosen == 0 || ms < best_ms) {
+        chosen = candidate;
+        best_ms = ms;
+      }
+    }
+    spdlog::info("launch tuning: {} = {} (tried{})", what, chosen, report);
+    return Status::ok();
+  }
+
+  Expected<GenerationStats> fetch_stats() {
+    EVO_CUDA_RETURN_IF_ERROR(
+        cudaMemcpyAsync(h_stats_, view_.stats, sizeof(GenerationStats), cudaMemcpyDeviceToHost, stream_));
+    EVO_CUDA_RETURN_IF_ERROR(cudaStreamSynchronize(stream_));
+    return *h_stats_;
+  }
+
+  JobModel m_;
+  EsConstants c_;
+  LaunchShape shape_;
+  std::string device_name_;
+  PopulationView view_{};
+  void* arena_ = nullptr;
+  void* scratch_ = nullptr;
+  std::uint64_t scratch_bytes_ = 0;
+  cudaStream_t stream_ = nullptr;
+  cudaEvent_t start_ = nullptr;
+  cudaEvent_t stop_ = nullptr;
+  GenerationStats* h_stats_ = nullptr;  // pinned
+  std::int64_t generation_ = 0;
+};
+
+}  // namespace
+
+Expected<std::unique_ptr<Engine>> make_cuda_engine(const JobModel& m, const LaunchShape& shape) {
+  auto engine = std::make_unique<CudaEngine>(m, es_constants(m), shape);
+  EVO_RETURN_IF_ERROR(engine->allocate());
+  return std::unique_ptr<Engine>(std::move(engine));
+}
+
+bool cuda_device_available() {
+  int count = 0;
+  return cudaGetDeviceCount(&count) == cudaSuccess && count > 0;
+}
+
+std::string compiled_backends() { return "cpu, cuda"; }
+
+}  // namespace evo::es

@@ -1,0 +1,48 @@
+// Replacement, statistics and the next generation's parent selection.
+//
+// One step over the pool (parents_in parents + offspring_in evaluated offspring):
+//   rank      stable sort of descending_key(fitness); non-finite last
+//   elitism   the elite_count best survive
+//   roulette  mu - elite_count more survivors drawn, with replacement, from the whole
+//             pool on the wheel of shaped fitness (select.hpp)
+//   parents   survivors in rank order become the new parents (best first)
+//   champion  the pool's best replaces the champion if it is better
+//   stats     GenerationStats of the new parents (lane_sum.hpp order)
+//   rows      the first lambda rows held by no parent and not the champion's become
+//             the next offspring's rows
+//   select    the next generation's pairs: roulette over the parents' wheel, crossover
+//             gate and cut (plan_pair)
+// Generation 0 is the same step with no parents in and the mu initial individuals as
+// offspring, all of them elite.
+#pragma once
+
+#include <cstdint>
+
+#include "es/population.hpp"
+#include "evo/status.hpp"
+#include "gpu/stream.hpp"
+
+namespace evo::es {
+
+// The shape of one replacement.
+struct ReplaceArgs {
+  int parents_in;         // pool entries [0, parents_in) are the current parents
+  int offspring_in;       // entries [parents_in, parents_in + offspring_in) are offspring
+  int elites;             // survivors kept by rank before the roulette
+  std::uint32_t generation;
+};
+
+// The replacement of generation g (after its offspring were evaluated), or of the initial population.
+ReplaceArgs replace_args(const EsConstants& c, std::uint32_t g);
+
+// Runs the step on the host; swaps the parent arrays of `v`.
+void replace_ref(const EsConstants& c, PopulationView& v, const ReplaceArgs& a);
+
+// Scratch that the CUDA step needs (CUB's radix-sort temporary storage), sized once per job.
+std::uint64_t replace_cuda_scratch_bytes(const EsConstants& c);
+
+// Runs the step on the device, asynchronously on `stream`; swaps the parent arrays of `v`.
+Status replace_cuda(const EsConstants& c, PopulationView& v, const ReplaceArgs& a, void* scratch,
+                    std::uint64_t scratch_bytes, gpu::Stream stream);
+
+}  // namespace evo::es
