@@ -7,7 +7,7 @@ add_library(evo_kernels STATIC
   es/replace_ref.cpp
   tasks/analytic_ref.cpp)
 target_include_directories(evo_kernels PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(evo_kernels PUBLIC evo_common PRIVATE spdlog::spdlog)
+target_link_libraries(evo_kernels PUBLIC evo_common)
 if(EVO_HAVE_CUDA)
   target_sources(evo_kernels PRIVATE
     es/breed.cu

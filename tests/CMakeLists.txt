@@ -1,2 +1,26 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
+
+# one test binary per source directory; GTEST_SKIP shows as "skipped" in ctest, never as passed
+function(evo_add_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE evo_kernels GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  gtest_discover_tests(${name} PROPERTIES SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]" DISCOVERY_TIMEOUT 60)
+endfunction()
+
+evo_add_test(common_test
+  common/champion_test.cpp
+  common/hd_math_test.cpp
+  common/job_spec_test.cpp
+  common/rng_test.cpp)
+evo_add_test(kernels_test
+  kernels/analytic_test.cpp
+  kernels/convergence_test.cpp
+  kernels/engine_test.cpp
+  kernels/operators_test.cpp)
+if(EVO_HAVE_CUDA)
+  evo_add_test(kernels_cuda_test kernels/engine_cuda_test.cpp)
+endif()
+
+add_subdirectory(bench)

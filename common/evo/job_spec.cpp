@@ -41,18 +41,18 @@ Expected<JobModel> compile_job(const JobSpec& spec) {
   m.task = *task;
 
   if (spec.dimensions < 1 || spec.dimensions > kMaxDimensions) {
-    return out_of_range("dimensions", spec.dimensions, "in [1, " + str(kMaxDimensions) + "]");
+    return out_of_range("dimensions", spec.dimensions, "in [1, " + std::to_string(kMaxDimensions) + "]");
   }
   m.length = spec.dimensions;
   m.row_stride = (spec.dimensions + kRowAlignFloats - 1) / kRowAlignFloats * kRowAlignFloats;
 
   const EsParams& es = spec.es;
   if (es.population < 2 || es.population > kMaxPopulation) {
-    return out_of_range("es.population", es.population, "in [2, " + str(kMaxPopulation) + "]");
+    return out_of_range("es.population", es.population, "in [2, " + std::to_string(kMaxPopulation) + "]");
   }
   if (es.offspring < 0 || es.offspring > kMaxPopulation) {
     return out_of_range("es.offspring", es.offspring,
-                        "in [1, " + str(kMaxPopulation) + "], or 0 for the population size");
+                        "in [1, " + std::to_string(kMaxPopulation) + "], or 0 for the population size");
   }
   m.mu = es.population;
   m.lambda = es.offspring == 0 ? es.population : es.offspring;
@@ -62,7 +62,7 @@ Expected<JobModel> compile_job(const JobSpec& spec) {
   EVO_RETURN_IF_ERROR(check_unit_interval("es.mutation_rate", es.mutation_rate));
   EVO_RETURN_IF_ERROR(check_unit_interval("es.elite_fraction", es.elite_fraction));
   if (!(es.mutation_sigma >= 0.0f && es.mutation_sigma <= kMaxBound)) {
-    return out_of_range("es.mutation_sigma", es.mutation_sigma, "finite and in [0, " + str(kMaxBound) + "]");
+    return out_of_range("es.mutation_sigma", es.mutation_sigma, "finite and in [0, 1e18]");
   }
   m.crossover_threshold = probability_threshold(es.crossover_rate);
   m.mutation_threshold = probability_threshold(es.mutation_rate);
@@ -87,7 +87,7 @@ Expected<JobModel> compile_job(const JobSpec& spec) {
   }
 
   if (spec.generations < 1 || spec.generations > kMaxGenerations) {
-    return out_of_range("generations", static_cast<double>(spec.generations), "in [1, " + str(kMaxGenerations) + "]");
+    return out_of_range("generations", static_cast<double>(spec.generations), "in [1, " + std::to_string(kMaxGenerations) + "]");
   }
   m.generations = spec.generations;
   if (spec.target_fitness && !std::isfinite(*spec.target_fitness)) {
@@ -97,7 +97,7 @@ Expected<JobModel> compile_job(const JobSpec& spec) {
   m.seed = spec.seed;
   m.backend = spec.backend;
   if (spec.threads < 0 || spec.threads > kMaxThreads) {
-    return out_of_range("threads", spec.threads, "in [0, " + str(kMaxThreads) + "], 0 for one per core");
+    return out_of_range("threads", spec.threads, "in [0, " + std::to_string(kMaxThreads) + "], 0 for one per core");
   }
   m.threads = spec.threads;
   return m;

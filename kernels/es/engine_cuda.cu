@@ -1,9 +1,9 @@
 // The CUDA engine: the population resident in one device allocation, every operator a
 // kernel on one stream, and only GenerationStats copied back each generation.
 #include <cuda_runtime.h>
-#include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <string>
 #include <utility>
 #include <vector>
@@ -13,6 +13,7 @@
 #include "es/host_state.hpp"
 #include "es/replace.hpp"
 #include "es/stats.hpp"
+#include "evo/log.hpp"
 #include "gpu/check.cuh"
 #include "tasks/analytic.hpp"
 
@@ -113,8 +114,8 @@ class CudaEngine final : public Engine {
     const Champion none = no_champion();
     EVO_CUDA_RETURN_IF_ERROR(cudaMemcpyAsync(view_.champion, &none, sizeof none, cudaMemcpyHostToDevice, stream_));
     EVO_CUDA_RETURN_IF_ERROR(cudaStreamSynchronize(stream_));
-    spdlog::info("cuda engine: {} bytes on {} for mu={} lambda={} L={}", counter.used(), device_name_, c_.mu,
-                 c_.lambda, c_.length);
+    log_info("cuda engine: " + std::to_string(counter.used()) + " bytes on " + device_name_ + " for mu=" +
+             std::to_string(c_.mu) + " lambda=" + std::to_string(c_.lambda) + " L=" + std::to_string(c_.length));
     return Status::ok();
   }
 
@@ -197,13 +198,15 @@ class CudaEngine final : public Engine {
       float ms = 0.0f;
       EVO_CUDA_RETURN_IF_ERROR(cudaEventElapsedTime(&ms, start_, stop_));
       ms /= kTuneRepeats;
-      report += fmt::format(" {}:{:.1f}us", candidate, 1000.0f * ms);
+      char entry[48];
+      std::snprintf(entry, sizeof entry, " %d:%.1fus", candidate, 1000.0 * ms);
+      report += entry;
       if (chosen == 0 || ms < best_ms) {
         chosen = candidate;
         best_ms = ms;
       }
     }
-    spdlog::info("launch tuning: {} = {} (tried{})", what, chosen, report);
+    log_info(std::string("launch tuning: ") + what + " = " + std::to_string(chosen) + " (tried" + report + ")");
     return Status::ok();
   }
 

@@ -1,0 +1,44 @@
+// Our transcendental functions against libm: close in value (they need not match its bits).
+#include "evo/hd_math.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace evo {
+namespace {
+
+double rel_err(double got, double want) { return std::fabs(got - want) / std::fmax(std::fabs(want), 1e-300); }
+
+TEST(HdMath, LogMatchesLibmAcrossMagnitudes) {
+  for (double x = 1e-300; x < 1e300; x *= 1.37) EXPECT_LT(rel_err(hd_log(x), std::log(x)), 4e-16) << x;
+  for (double x = 0.001; x < 4.0; x += 0.0007) {
+    EXPECT_LT(std::fabs(hd_log(x) - std::log(x)), 4e-16 * std::fmax(1.0, std::fabs(std::log(x)))) << x;
+  }
+  EXPECT_EQ(hd_log(1.0), 0.0);
+  EXPECT_TRUE(std::isinf(hd_log(0.0)) && hd_log(0.0) < 0);
+  EXPECT_TRUE(std::isnan(hd_log(-1.0)));
+}
+
+TEST(HdMath, ExpMatchesLibm) {
+  for (double x = -700.0; x < 700.0; x += 0.731) EXPECT_LT(rel_err(hd_exp(x), std::exp(x)), 1e-15) << x;
+  EXPECT_EQ(hd_exp(0.0), 1.0);
+  EXPECT_EQ(hd_exp(-800.0), 0.0);
+  EXPECT_TRUE(std::isinf(hd_exp(800.0)));
+}
+
+TEST(HdMath, CosTwoPiMatchesLibmAndIsExactlyPeriodic) {
+  for (int i = -50000; i < 50000; i += 7) {
+    const double x = i * 0x1p-10;  // dyadic, so x + 1024 is exact
+    EXPECT_LT(std::fabs(hd_cos_2pi(x) - std::cos(kTwoPi * x)), 2e-13) << x;  // libm's own 2*pi*x rounding dominates
+    EXPECT_EQ(hd_cos_2pi(x), hd_cos_2pi(x + 1024.0)) << x;
+  }
+  for (double x = -50.0; x < 50.0; x += 0.0013) EXPECT_LT(std::fabs(hd_cos_2pi(x) - std::cos(kTwoPi * x)), 2e-13) << x;
+  EXPECT_EQ(hd_cos_2pi(0.0), 1.0);
+  EXPECT_EQ(hd_cos_2pi(0.5), -1.0);
+  EXPECT_EQ(hd_cos_2pi(3.0), 1.0);
+  EXPECT_LT(std::fabs(hd_cos_2pi(0.25)), 1e-16);
+}
+
+}  // namespace
+}  // namespace evo

@@ -1,0 +1,147 @@
+// The CUDA engine against the CPU reference, bit for bit, phase by phase and over 100
+// generations; launch shapes that change nothing; device memory admission.
+// Skips (reported as skipped by ctest) where no CUDA device is present.
+#include <gtest/gtest.h>
+
+#include <string>
+#include <vector>
+
+#include "es/engine.hpp"
+#include "snapshot_compare.hpp"
+
+namespace evo::es {
+namespace {
+
+using evo::testing::engine_or_die;
+using evo::testing::expect_same_snapshot;
+
+class CudaEngine : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!cuda_device_available()) GTEST_SKIP() << "no CUDA device on this machine";
+  }
+};
+
+struct Case {
+  const char* name;
+  JobSpec spec;
+};
+
+JobSpec make(const char* task, int length, int mu, int lambda) {
+  JobSpec s;
+  s.task = task;
+  s.dimensions = length;
+  s.es.population = mu;
+  s.es.offspring = lambda;
+  return s;
+}
+
+std::vector<Case> cases() {
+  std::vector<Case> v;
+  v.push_back({"paper_defaults_sphere_30", make("sphere", 30, 100, 100)});
+  v.push_back({"rastrigin_7_odd", make("rastrigin", 7, 3, 7)});
+  {
+    Case c{"ackley_1_rank", make("ackley", 1, 2, 1)};
+    c.spec.es.shaping = Shaping::kRank;
+    v.push_back(c);
+  }
+  {
+    Case c{"rosenbrock_255_normal_init", make("rosenbrock", 255, 31, 64)};
+    c.spec.init = InitDistribution::kNormal;
+    v.push_back(c);
+  }
+  v.push_back({"sphere_256", make("sphere", 256, 17, 17)});
+  {
+    Case c{"rastrigin_1025_heavy_mutation", make("rastrigin", 1025, 64, 65)};
+    c.spec.es.mutation_rate = 0.05f;
+    c.spec.es.mutation_sigma = 1.0f;
+    v.push_back(c);
+  }
+  v.push_back({"sphere_65537", make("sphere", 65537, 5, 6)});
+  {
+    Case c{"large_pool_rank", make("ackley", 9, 3000, 3001)};
+    c.spec.es.shaping = Shaping::kRank;
+    v.push_back(c);
+  }
+  {
+    Case c{"every_gene_mutates_no_elites", make("rastrigin", 33, 40, 40)};
+    c.spec.es.mutation_rate = 1.0f;
+    c.spec.es.crossover_rate = 1.0f;
+    c.spec.es.elite_fraction = 0.0f;
+    v.push_back(c);
+  }
+  return v;
+}
+
+TEST_F(CudaEngine, EveryPhaseIsBitIdenticalToTheCpuReference) {
+  for (const Case& c : cases()) {
+    auto cpu = engine_or_die(c.spec, Backend::kCpu);
+    auto gpu = engine_or_die(c.spec, Backend::kCuda);
+    ASSERT_TRUE(cpu && gpu);
+    ASSERT_TRUE(cpu->start());
+    ASSERT_TRUE(gpu->start());
+    expect_same_snapshot(*cpu->snapshot(), *gpu->snapshot(), std::string(c.name) + " after init");
+    for (int g = 1; g <= 3; ++g) {
+      const std::string at = std::string(c.name) + " generation " + std::to_string(g);
+      ASSERT_TRUE(cpu->ask().is_ok());
+      ASSERT_TRUE(gpu->ask().is_ok());
+      expect_same_snapshot(*cpu->snapshot(), *gpu->snapshot(), at + " after breeding");
+      ASSERT_TRUE(cpu->evaluate().is_ok());
+      ASSERT_TRUE(gpu->evaluate().is_ok());
+      expect_same_snapshot(*cpu->snapshot(), *gpu->snapshot(), at + " after evaluation");
+      ASSERT_TRUE(cpu->tell());
+      ASSERT_TRUE(gpu->tell());
+      expect_same_snapshot(*cpu->snapshot(), *gpu->snapshot(), at + " after replacement");
+    }
+  }
+}
+
+TEST_F(CudaEngine, HundredGenerationsAreBitIdenticalToTheCpuReference) {
+  for (const Case& c : cases()) {
+    auto cpu = engine_or_die(c.spec, Backend::kCpu);
+    auto gpu = engine_or_die(c.spec, Backend::kCuda);
+    ASSERT_TRUE(cpu && gpu);
+    ASSERT_TRUE(cpu->start());
+    ASSERT_TRUE(gpu->start());
+    for (int g = 1; g <= 100; ++g) {
+      const auto a = cpu->step();
+      const auto b = gpu->step();
+      ASSERT_TRUE(a && b);
+      ASSERT_EQ(std::memcmp(&*a, &*b, sizeof(GenerationStats)), 0) << c.name << " stats differ at generation " << g;
+    }
+    expect_same_snapshot(*cpu->snapshot(), *gpu->snapshot(), std::string(c.name) + " after 100 generations");
+  }
+}
+
+TEST_F(CudaEngine, LaunchShapesDoNotChangeResults) {
+  JobSpec spec = make("rastrigin", 1025, 50, 51);
+  spec.es.mutation_rate = 0.05f;
+  const LaunchShape shapes[] = {{64, 1}, {1024, 16}, {256, 4}};
+  auto tuned = engine_or_die(spec, Backend::kCuda);
+  ASSERT_TRUE(tuned->start());
+  for (int g = 0; g < 20; ++g) ASSERT_TRUE(tuned->step());
+  const LaunchShape chosen = tuned->launch_shape();
+  EXPECT_GT(chosen.breed_block, 0);
+  EXPECT_GT(chosen.evaluate_warps, 0);
+  for (const LaunchShape& shape : shapes) {
+    auto e = engine_or_die(spec, Backend::kCuda, shape);
+    ASSERT_TRUE(e->start());
+    for (int g = 0; g < 20; ++g) ASSERT_TRUE(e->step());
+    expect_same_snapshot(*tuned->snapshot(), *e->snapshot(),
+                         "block " + std::to_string(shape.breed_block) + " warps " + std::to_string(shape.evaluate_warps));
+  }
+}
+
+TEST_F(CudaEngine, RefusesAJobThatDoesNotFitNamingBytesNeededAndFree) {
+  JobSpec spec = make("sphere", 1 << 28, 1 << 10, 0);
+  spec.backend = Backend::kCuda;
+  auto e = make_engine(*compile_job(spec));
+  ASSERT_FALSE(e);
+  EXPECT_EQ(e.status().code(), StatusCode::kResourceExhausted);
+  const std::string& msg = e.status().message();
+  EXPECT_NE(msg.find("bytes of device memory"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("free of"), std::string::npos) << msg;
+}
+
+}  // namespace
+}  // namespace evo::es
