@@ -1,0 +1,7 @@
+# Benchmarks (run on the GPU machine; see docs/PERFORMANCE.md). Built only with CUDA.
+if(EVO_HAVE_CUDA)
+  add_executable(es_generation_bench es_generation_bench.cpp)
+  target_link_libraries(es_generation_bench PRIVATE evo_kernels CUDA::cudart_static)
+  add_executable(layout_bench layout_bench.cu)
+  target_link_libraries(layout_bench PRIVATE evo_common)
+endif()

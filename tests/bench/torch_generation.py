@@ -153,12 +153,15 @@ def main():
     ap.add_argument("--reps", type=int, help="timed generations (default: about 0.5 s, 3..200)")
     ap.add_argument("--roulette", choices=sorted(ROULETTES), default="cumsum")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--json", metavar="PATH", help="write results as a json list")
+    ap.add_argument("--json", metavar="PATH", help="write results as a json list (rewritten after each size)")
+    ap.add_argument("--variants", help="comma-separated subset of eager,compile,cuda-graph,compile+cuda-graph")
     args = ap.parse_args()
     sizes = parse_sizes(args.sizes) if args.sizes else SIZES
     dev = torch.device(args.device)
     cuda = dev.type == "cuda"
     names = ["eager", "compile"] + (["cuda-graph", "compile+cuda-graph"] if cuda else [])
+    if args.variants:
+        names = [n for n in names if n in args.variants.split(",")]
     where = torch.cuda.get_device_name(dev) if cuda else args.device
     print(f"torch {torch.__version__} on {where}, roulette={args.roulette}", flush=True)
 
@@ -200,6 +203,9 @@ def main():
                     gc.collect()
                     if cuda:
                         torch.cuda.empty_cache()
+            if args.json:
+                with open(args.json, "w") as fh:
+                    json.dump(rows, fh, indent=2)
 
     # final table; * marks the fastest working variant per size (the baseline)
     fastest = {}
@@ -214,8 +220,6 @@ def main():
               f"{r['median_ms']:>11.4f} {r['min_ms']:>11.4f} {r['reps']:>5}")
     print("* fastest working variant per size")
     if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(rows, fh, indent=2)
         print(f"wrote {args.json}")
 
 

@@ -1,0 +1,163 @@
+// One generation of ES operators (select, crossover, mutate, replace, stats; evaluation
+// excluded) on the CUDA engine and on the single-threaded CPU reference, side by side in
+// one run, with achieved bandwidth against this card's measured device-to-device copy.
+//
+//   es_generation_bench [--sizes 100x512,1000x65536] [--json out.json] [--cpu-seconds 2]
+#include <cuda_runtime.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "es/engine.hpp"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+struct Size {
+  int mu;
+  int length;
+};
+
+std::vector<Size> parse_sizes(const std::string& text) {
+  std::vector<Size> sizes;
+  std::size_t at = 0;
+  while (at < text.size()) {
+    const std::size_t comma = text.find(',', at);
+    const std::string item = text.substr(at, comma == std::string::npos ? std::string::npos : comma - at);
+    const std::size_t x = item.find('x');
+    sizes.push_back({std::stoi(item.substr(0, x)), std::stoi(item.substr(x + 1))});
+    if (comma == std::string::npos) break;
+    at = comma + 1;
+  }
+  return sizes;
+}
+
+void check(cudaError_t err, const char* what) {
+  if (err != cudaSuccess) {
+    std::fprintf(stderr, "%s: %s\n", what, cudaGetErrorString(err));
+    std::exit(1);
+  }
+}
+
+// Device-to-device copy bandwidth, counting bytes read plus bytes written.
+double copy_bandwidth() {
+  constexpr std::size_t kBytes = std::size_t{1} << 30;
+  void* a = nullptr;
+  void* b = nullptr;
+  check(cudaMalloc(&a, kBytes), "cudaMalloc");
+  check(cudaMalloc(&b, kBytes), "cudaMalloc");
+  check(cudaMemset(a, 1, kBytes), "cudaMemset");
+  cudaEvent_t start, stop;
+  cudaEventCreate(&start);
+  cudaEventCreate(&stop);
+  check(cudaMemcpy(b, a, kBytes, cudaMemcpyDeviceToDevice), "warm-up copy");
+  constexpr int kReps = 20;
+  cudaEventRecord(start);
+  for (int r = 0; r < kReps; ++r) cudaMemcpyAsync(b, a, kBytes, cudaMemcpyDeviceToDevice);
+  cudaEventRecord(stop);
+  check(cudaEventSynchronize(stop), "copy");
+  float ms = 0.0f;
+  cudaEventElapsedTime(&ms, start, stop);
+  cudaFree(a);
+  cudaFree(b);
+  return 2.0 * kBytes * kReps / (ms * 1e-3);
+}
+
+// Median seconds of one ask + tell (the stats come back to the host each time).
+double time_generation(evo::es::Engine& e, int reps) {
+  std::vector<double> t;
+  for (int r = 0; r < reps; ++r) {
+    const auto start = Clock::now();
+    if (!e.ask().is_ok() || !e.tell()) {
+      std::fprintf(stderr, "generation failed\n");
+      std::exit(1);
+    }
+    t.push_back(std::chrono::duration<double>(Clock::now() - start).count());
+  }
+  std::sort(t.begin(), t.end());
+  return t[t.size() / 2];
+}
+
+std::unique_ptr<evo::es::Engine> started(const Size& s, evo::Backend backend, std::string* refusal) {
+  evo::JobSpec spec;
+  spec.task = "sphere";
+  spec.dimensions = s.length;
+  spec.es.population = s.mu;
+  spec.backend = backend;
+  spec.threads = 1;
+  auto e = evo::es::make_engine(*evo::compile_job(spec));
+  if (!e) {
+    *refusal = e.status().message();
+    return nullptr;
+  }
+  if (!(*e)->start()) std::exit(1);
+  return std::move(*e);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string sizes_text = "100x512,100x1024,100x65536,100x1048576,1000x512,1000x1024,1000x65536,1000x1048576,"
+                           "10000x512,10000x1024,10000x65536,10000x1048576";
+  std::string json_path;
+  double cpu_seconds = 2.0;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string flag = argv[i];
+    if (flag == "--sizes") sizes_text = argv[i + 1];
+    if (flag == "--json") json_path = argv[i + 1];
+    if (flag == "--cpu-seconds") cpu_seconds = std::atof(argv[i + 1]);
+  }
+  cudaDeviceProp prop{};
+  check(cudaGetDeviceProperties(&prop, 0), "cudaGetDeviceProperties");
+  const double copy_bw = copy_bandwidth();
+  std::printf("device: %s; measured device-to-device copy: %.0f GB/s (read + write)\n", prop.name, copy_bw / 1e9);
+  std::printf("%7s %9s | %10s %10s %9s | %9s %7s | %s\n", "mu", "L", "gpu_us", "cpu_us", "speedup", "GB/s", "of_copy",
+              "launch");
+  std::string json = "[";
+  for (const Size& s : parse_sizes(sizes_text)) {
+    std::string refusal;
+    auto gpu = started(s, evo::Backend::kCuda, &refusal);
+    if (!gpu) {
+      std::printf("%7d %9d | skipped: %s\n", s.mu, s.length, refusal.c_str());
+      continue;
+    }
+    // warm-up: the first generation tunes the launch shapes
+    for (int w = 0; w < 3; ++w) (void)gpu->step();
+    const double gpu_s = time_generation(*gpu, 50);
+    const auto shape = gpu->launch_shape();
+    gpu.reset();
+    // CPU reference, one thread; few repetitions at the big sizes
+    auto cpu = started(s, evo::Backend::kCpu, &refusal);
+    double cpu_s = 0.0;
+    if (cpu) {
+      const double once = time_generation(*cpu, 1);
+      const int reps = std::clamp(static_cast<int>(cpu_seconds / once), 1, 20);
+      cpu_s = reps > 1 ? time_generation(*cpu, reps) : once;
+    }
+    // fewest bytes a generation must move: each child gene read once from a parent and
+    // written once, plus about 48 bytes of fitness, keys, wheel and plan per pool entry
+    const double bytes = 8.0 * s.mu * static_cast<double>(s.length) + 48.0 * 2 * s.mu;
+    const double bw = bytes / gpu_s;
+    std::printf("%7d %9d | %10.1f %10.1f %8.0fx | %9.0f %6.0f%% | block %d\n", s.mu, s.length, gpu_s * 1e6,
+                cpu_s * 1e6, cpu_s / gpu_s, bw / 1e9, 100.0 * bw / copy_bw, shape.breed_block);
+    std::fflush(stdout);
+    char row[256];
+    std::snprintf(row, sizeof row,
+                  "%s{\"mu\": %d, \"L\": %d, \"gpu_ms\": %.6f, \"cpu_ms\": %.6f, \"gbps\": %.1f, \"copy_gbps\": %.1f}",
+                  json.size() > 1 ? ", " : "", s.mu, s.length, gpu_s * 1e3, cpu_s * 1e3, bw / 1e9, copy_bw / 1e9);
+    json += row;
+  }
+  json += "]\n";
+  if (!json_path.empty()) {
+    if (std::FILE* f = std::fopen(json_path.c_str(), "w")) {
+      std::fputs(json.c_str(), f);
+      std::fclose(f);
+    }
+  }
+  return 0;
+}

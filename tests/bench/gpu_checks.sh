@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Runs on the GPU machine over binaries packed with ../shared/tools/gpu-pack: the CUDA
+# tests, the CPU tests, then the benchmarks. Logs and JSON go to $OUT (or /tmp/evo-gpu).
+#   tests/bench/gpu_checks.sh [PACK_DIR] [TORCH_VARIANTS]
+set -uo pipefail
+pack=${1:-gpu-pack}
+variants=${2:-eager,cuda-graph}
+out=${OUT:-/tmp/evo-gpu}
+mkdir -p "$out"
+export LD_LIBRARY_PATH=$pack/lib
+status=0
+nvidia-smi --query-gpu=name,memory.total,driver_version,clocks.max.sm --format=csv | tee "$out/gpu.txt"
+for t in kernels_cuda_test common_test kernels_test; do
+  "$pack/bin/$t" >"$out/$t.log" 2>&1 || status=1
+  echo "$t: $(grep -E '^\[  (PASSED|FAILED|SKIPPED)' "$out/$t.log" | tr '\n' ' ')"
+done
+"$pack/bin/layout_bench" 2>&1 | tee "$out/layout.txt"
+"$pack/bin/es_generation_bench" --json "$out/bench.json" 2>&1 | tee "$out/bench.txt"
+PYTHONUNBUFFERED=1 timeout 300 python3 tests/bench/torch_generation.py --variants "$variants" \
+  --json "$out/torch.json" >"$out/torch.txt" 2>&1 || status=1
+tail -n 16 "$out/torch.txt"
+exit $status
