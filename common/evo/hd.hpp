@@ -7,8 +7,11 @@
 
 #if defined(__CUDACC__)
 #define EVO_HD __host__ __device__ __forceinline__
+// for rarely taken paths: kept out of line so that they cost hot loops no registers
+#define EVO_HD_COLD inline __host__ __device__ __noinline__
 #else
 #define EVO_HD inline
+#define EVO_HD_COLD inline
 #endif
 
 namespace evo {

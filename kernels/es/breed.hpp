@@ -47,8 +47,15 @@ EVO_HD Quad init_quad(const EsConstants& c, int i, int q) {
   return out;
 }
 
+// Gene k of offspring j of generation g after its mutation fired: x + sigma * N(0, 1), clamped.
+EVO_HD_COLD float mutated_gene(const EsConstants& c, std::uint32_t g, int j, int k, float x) {
+  const double z =
+      normal_draw(c.seed, g, static_cast<std::uint32_t>(j), static_cast<std::uint32_t>(k), Purpose::kMutateNormal);
+  return clamp_gene(c, x + c.mutation_sigma * static_cast<float>(z));
+}
+
 // Mutates quad q of offspring j of generation g in place: each gene fires with the
-// mutation rate and then moves by sigma * N(0, 1), clamped to the bounds.
+// mutation rate; padding past L is set to 0.
 EVO_HD void mutate_quad(const EsConstants& c, std::uint32_t g, int j, int q, Quad& x) {
   const Draw gate = philox_draw(c.seed, g, static_cast<std::uint32_t>(j), static_cast<std::uint32_t>(q),
                                 Purpose::kMutateGate);
@@ -57,9 +64,7 @@ EVO_HD void mutate_quad(const EsConstants& c, std::uint32_t g, int j, int q, Qua
     if (k >= c.length) {
       x.v[t] = 0.0f;
     } else if (gate.w[t] < c.mutation_threshold) {
-      const double z = normal_draw(c.seed, g, static_cast<std::uint32_t>(j), static_cast<std::uint32_t>(k),
-                                   Purpose::kMutateNormal);
-      x.v[t] = clamp_gene(c, x.v[t] + c.mutation_sigma * static_cast<float>(z));
+      x.v[t] = mutated_gene(c, g, j, k, x.v[t]);
     }
   }
 }

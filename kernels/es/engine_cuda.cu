@@ -91,9 +91,9 @@ class CudaEngine final : public Engine {
     cudaDeviceProp prop{};
     EVO_CUDA_RETURN_IF_ERROR(cudaGetDeviceProperties(&prop, 0));
     device_name_ = prop.name;
-    scratch_bytes_ = replace_cuda_scratch_bytes(c_);
+    replace_.sort_scratch_bytes = replace_cuda_scratch_bytes(c_);
     Carver counter(nullptr);
-    lay_out(c_, counter, view_, scratch_, scratch_bytes_);
+    lay_out(c_, counter, view_, replace_.sort_scratch, replace_.sort_scratch_bytes);
     std::size_t free_bytes = 0;
     std::size_t total_bytes = 0;
     EVO_CUDA_RETURN_IF_ERROR(cudaMemGetInfo(&free_bytes, &total_bytes));
@@ -105,7 +105,8 @@ class CudaEngine final : public Engine {
     }
     EVO_CUDA_RETURN_IF_ERROR(cudaMalloc(&arena_, counter.used()));
     Carver carver(static_cast<char*>(arena_));
-    lay_out(c_, carver, view_, scratch_, scratch_bytes_);
+    lay_out(c_, carver, view_, replace_.sort_scratch, replace_.sort_scratch_bytes);
+    EVO_RETURN_IF_ERROR(prepare_replace_cuda(c_, replace_));
     EVO_CUDA_RETURN_IF_ERROR(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking));
     EVO_CUDA_RETURN_IF_ERROR(cudaMallocHost(&h_stats_, sizeof(GenerationStats)));
     EVO_CUDA_RETURN_IF_ERROR(cudaEventCreate(&start_));
@@ -126,7 +127,7 @@ class CudaEngine final : public Engine {
   Expected<GenerationStats> start() override {
     EVO_RETURN_IF_ERROR(init_population_cuda(c_, view_, stream_, shape_.breed_block ? shape_.breed_block : kDefaultBreedBlock));
     EVO_RETURN_IF_ERROR(evaluate_rows(c_.mu));
-    EVO_RETURN_IF_ERROR(replace_cuda(c_, view_, replace_args(c_, 0), scratch_, scratch_bytes_, stream_));
+    EVO_RETURN_IF_ERROR(replace_cuda(c_, view_, replace_args(c_, 0), replace_, stream_));
     generation_ = 0;
     return fetch_stats();
   }
@@ -145,7 +146,7 @@ class CudaEngine final : public Engine {
 
   Expected<GenerationStats> tell() override {
     const auto g = static_cast<std::uint32_t>(generation_ + 1);
-    EVO_RETURN_IF_ERROR(replace_cuda(c_, view_, replace_args(c_, g), scratch_, scratch_bytes_, stream_));
+    EVO_RETURN_IF_ERROR(replace_cuda(c_, view_, replace_args(c_, g), replace_, stream_));
     ++generation_;
     return fetch_stats();
   }
@@ -223,8 +224,7 @@ class CudaEngine final : public Engine {
   std::string device_name_;
   PopulationView view_{};
   void* arena_ = nullptr;
-  void* scratch_ = nullptr;
-  std::uint64_t scratch_bytes_ = 0;
+  ReplaceCudaResources replace_;
   cudaStream_t stream_ = nullptr;
   cudaEvent_t start_ = nullptr;
   cudaEvent_t stop_ = nullptr;

@@ -72,8 +72,14 @@ __device__ int partition_point(int n, Pred pred) {
   return lo;
 }
 
-__global__ void __launch_bounds__(kStepThreads) step_kernel(EsConstants c, PopulationView v, ReplaceArgs a) {
+// The roulette wheel: in dynamic shared memory when it fits (binary searches then cost
+// shared-memory latency, not global), else v.prefix.
+extern __shared__ std::uint64_t s_wheel[];
+
+__global__ void __launch_bounds__(kStepThreads)
+    step_kernel(EsConstants c, PopulationView v, ReplaceArgs a, bool shared_wheel) {
   __shared__ StepShared sh;
+  std::uint64_t* wheel = shared_wheel ? s_wheel : v.prefix;
   const int tid = static_cast<int>(threadIdx.x);
   const int n = a.parents_in + a.offspring_in;
   // pool entries are read through these; v.parent_* are the old parents, v.next_parent_* the new
@@ -93,13 +99,13 @@ __global__ void __launch_bounds__(kStepThreads) step_kernel(EsConstants c, Popul
       [&](int p) -> std::uint64_t {
         return shaped_weight(c.shaping, fitness_of(v.sorted_entries[p]), p, n_finite, f_best, f_worst);
       },
-      [&](int p, std::uint64_t s) { v.prefix[p] = s; });
+      [&](int p, std::uint64_t s) { wheel[p] = s; });
 
   // elitism, then roulette (integer atomics: the counts do not depend on their order)
   for (int p = tid; p < n; p += kStepThreads) v.counts[p] = p < a.elites ? 1 : 0;
   __syncthreads();
   for (int d = tid; d < c.mu - a.elites; d += kStepThreads) {
-    atomicAdd(&v.counts[roulette_pick(v.prefix, n, replacement_draw(c, a.generation, d, total))], 1);
+    atomicAdd(&v.counts[roulette_pick(wheel, n, replacement_draw(c, a.generation, d, total))], 1);
   }
   __syncthreads();
 
@@ -160,12 +166,12 @@ __global__ void __launch_bounds__(kStepThreads) step_kernel(EsConstants c, Popul
       [&](int i) -> std::uint64_t {
         return shaped_weight(c.shaping, parent_fitness[i], i, parents_finite, p_best, p_worst);
       },
-      [&](int i, std::uint64_t s) { v.prefix[i] = s; });
+      [&](int i, std::uint64_t s) { wheel[i] = s; });
   // the parent wheel must be complete before any pair reads it (the scan ends on a barrier)
   PopulationView next = v;
   next.parent_slot = v.next_parent_slot;
   for (int p = tid; 2 * p < c.lambda; p += kStepThreads) {
-    write_pair(c, next, plan_pair(c, a.generation + 1, p, v.prefix, parent_total), p);
+    write_pair(c, next, plan_pair(c, a.generation + 1, p, wheel, parent_total), p);
   }
 }
 
@@ -180,15 +186,30 @@ std::uint64_t replace_cuda_scratch_bytes(const EsConstants& c) {
   return bytes;
 }
 
-Status replace_cuda(const EsConstants& c, PopulationView& v, const ReplaceArgs& a, void* scratch,
-                    std::uint64_t scratch_bytes, gpu::Stream stream) {
+Status prepare_replace_cuda(const EsConstants& c, ReplaceCudaResources& r) {
+  int device = 0;
+  int optin = 0;
+  EVO_CUDA_RETURN_IF_ERROR(cudaGetDevice(&device));
+  EVO_CUDA_RETURN_IF_ERROR(cudaDeviceGetAttribute(&optin, cudaDevAttrMaxSharedMemoryPerBlockOptin, device));
+  const std::size_t wheel_bytes = (static_cast<std::size_t>(c.mu) + c.lambda) * sizeof(std::uint64_t);
+  r.shared_wheel = wheel_bytes + sizeof(StepShared) <= static_cast<std::size_t>(optin);
+  if (r.shared_wheel) {
+    EVO_CUDA_RETURN_IF_ERROR(
+        cudaFuncSetAttribute(step_kernel, cudaFuncAttributeMaxDynamicSharedMemorySize, static_cast<int>(wheel_bytes)));
+  }
+  return Status::ok();
+}
+
+Status replace_cuda(const EsConstants& c, PopulationView& v, const ReplaceArgs& a, const ReplaceCudaResources& r,
+                    gpu::Stream stream) {
   const int n = a.parents_in + a.offspring_in;
   key_kernel<<<(n + kKeyThreads - 1) / kKeyThreads, kKeyThreads, 0, stream>>>(v, a);
   EVO_RETURN_IF_ERROR(gpu::launch_status("key_kernel"));
-  std::size_t bytes = scratch_bytes;
-  EVO_CUDA_RETURN_IF_ERROR(cub::DeviceRadixSort::SortPairs(scratch, bytes, v.keys, v.sorted_keys, v.entries,
+  std::size_t bytes = r.sort_scratch_bytes;
+  EVO_CUDA_RETURN_IF_ERROR(cub::DeviceRadixSort::SortPairs(r.sort_scratch, bytes, v.keys, v.sorted_keys, v.entries,
                                                            v.sorted_entries, n, 0, 32, stream));
-  step_kernel<<<1, kStepThreads, 0, stream>>>(c, v, a);
+  const std::size_t wheel_bytes = r.shared_wheel ? static_cast<std::size_t>(n) * sizeof(std::uint64_t) : 0;
+  step_kernel<<<1, kStepThreads, wheel_bytes, stream>>>(c, v, a, r.shared_wheel);
   EVO_RETURN_IF_ERROR(gpu::launch_status("step_kernel"));
   std::swap(v.parent_slot, v.next_parent_slot);
   std::swap(v.parent_fitness, v.next_parent_fitness);

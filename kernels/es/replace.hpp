@@ -38,11 +38,21 @@ ReplaceArgs replace_args(const EsConstants& c, std::uint32_t g);
 // Runs the step on the host; swaps the parent arrays of `v`.
 void replace_ref(const EsConstants& c, PopulationView& v, const ReplaceArgs& a);
 
-// Scratch that the CUDA step needs (CUB's radix-sort temporary storage), sized once per job.
+// What the CUDA step needs besides the view, set up once per job.
+struct ReplaceCudaResources {
+  void* sort_scratch = nullptr;         // CUB radix-sort temporary storage
+  std::uint64_t sort_scratch_bytes = 0;
+  bool shared_wheel = false;            // the roulette wheel fits in the block's shared memory
+};
+
+// Bytes of sort scratch a job needs (allocate them, then call prepare_replace_cuda).
 std::uint64_t replace_cuda_scratch_bytes(const EsConstants& c);
 
+// Decides where the wheel lives and raises the kernel's shared-memory limit to match.
+Status prepare_replace_cuda(const EsConstants& c, ReplaceCudaResources& r);
+
 // Runs the step on the device, asynchronously on `stream`; swaps the parent arrays of `v`.
-Status replace_cuda(const EsConstants& c, PopulationView& v, const ReplaceArgs& a, void* scratch,
-                    std::uint64_t scratch_bytes, gpu::Stream stream);
+Status replace_cuda(const EsConstants& c, PopulationView& v, const ReplaceArgs& a, const ReplaceCudaResources& r,
+                    gpu::Stream stream);
 
 }  // namespace evo::es

@@ -107,7 +107,7 @@ TEST_F(CudaEngine, HundredGenerationsAreBitIdenticalToTheCpuReference) {
       const auto a = cpu->step();
       const auto b = gpu->step();
       ASSERT_TRUE(a && b);
-      ASSERT_EQ(std::memcmp(&*a, &*b, sizeof(GenerationStats)), 0) << c.name << " stats differ at generation " << g;
+      evo::testing::expect_same_stats(*a, *b, std::string(c.name) + " generation " + std::to_string(g));
     }
     expect_same_snapshot(*cpu->snapshot(), *gpu->snapshot(), std::string(c.name) + " after 100 generations");
   }

@@ -29,6 +29,23 @@ long first_difference(const std::vector<T>& a, const std::vector<T>& b) {
                       << ", " << b.field.size() << ")";                                          \
   } while (0)
 
+// Whether two values have the same bits (NaN equal to the same NaN).
+template <class T>
+bool same_bits(const T& a, const T& b) {
+  return std::memcmp(&a, &b, sizeof(T)) == 0;
+}
+
+// Expects two generation reports to agree field by field, bit for bit (the struct's
+// padding is not compared: the device leaves it unwritten).
+inline void expect_same_stats(const es::GenerationStats& a, const es::GenerationStats& b, const std::string& what) {
+  EXPECT_TRUE(same_bits(a.generation, b.generation) && same_bits(a.evaluations, b.evaluations) &&
+              same_bits(a.max, b.max) && same_bits(a.min, b.min) && same_bits(a.mean, b.mean) &&
+              same_bits(a.std, b.std) && same_bits(a.finite, b.finite) && same_bits(a.best_entry, b.best_entry) &&
+              same_bits(a.best_ever, b.best_ever) && same_bits(a.best_ever_generation, b.best_ever_generation))
+      << what << ": stats differ (generation " << a.generation << " vs " << b.generation << ", max " << a.max
+      << " vs " << b.max << ", mean " << a.mean << " vs " << b.mean << ", std " << a.std << " vs " << b.std << ")";
+}
+
 // Expects every field of two snapshots to have the same bits.
 inline void expect_same_snapshot(const es::Snapshot& a, const es::Snapshot& b, const std::string& what) {
   EXPECT_EQ(a.generation, b.generation) << what;
@@ -43,9 +60,7 @@ inline void expect_same_snapshot(const es::Snapshot& a, const es::Snapshot& b, c
   EVO_EXPECT_SAME_BITS(offspring_genes);
   EVO_EXPECT_SAME_BITS(champion_genes);
   EXPECT_EQ(std::memcmp(&a.champion, &b.champion, sizeof a.champion), 0) << what << ": champion differs";
-  EXPECT_EQ(std::memcmp(&a.stats, &b.stats, sizeof a.stats), 0)
-      << what << ": stats differ (max " << a.stats.max << " vs " << b.stats.max << ", mean " << a.stats.mean << " vs "
-      << b.stats.mean << ")";
+  expect_same_stats(a.stats, b.stats, what);
 }
 
 #undef EVO_EXPECT_SAME_BITS
