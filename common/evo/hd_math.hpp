@@ -50,6 +50,30 @@ EVO_HD double hd_log(double x) {
   return de * kLn2Hi + (log_m + de * kLn2Lo);
 }
 
+// Natural logarithm in float for normal x in (0, 1] (the polar method's argument);
+// within 2 ulp of float. Cheaper than hd_log where float precision is all that is used.
+EVO_HD float hd_logf(float x) {
+  std::uint32_t u = bits_of(x);
+  int e = static_cast<int>((u >> 23) & 0xFF) - 127;
+  u = (u & 0x007FFFFFu) | 0x3F800000u;
+  float m;
+  memcpy(&m, &u, sizeof m);
+  if (m > 1.41421356f) {
+    m = m * 0.5f;
+    e += 1;
+  }
+  // log m = 2 atanh(t), |t| < 0.172: odd series to t^9 (|t|^11 / 11 < 4e-10)
+  const float t = (m - 1.0f) / (m + 1.0f);
+  const float t2 = t * t;
+  float p = 1.0f / 9.0f;
+  p = p * t2 + 1.0f / 7.0f;
+  p = p * t2 + 1.0f / 5.0f;
+  p = p * t2 + 1.0f / 3.0f;
+  const float log_m = 2.0f * t + 2.0f * t * t2 * p;
+  const float fe = static_cast<float>(e);
+  return fe * 0.693145752f + (log_m + fe * 1.42860677e-06f);  // ln 2 split so fe * hi is exact
+}
+
 // e^x; 0 below -745, +inf above 709.78.
 EVO_HD double hd_exp(double x) {
   if (x != x) return x;

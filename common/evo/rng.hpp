@@ -39,9 +39,6 @@ EVO_HD Draw philox_draw(std::uint64_t seed, std::uint32_t generation, std::uint3
   return {{out.v[0], out.v[1], out.v[2], out.v[3]}};
 }
 
-// A uniform double in the open interval (0, 1), exactly representable.
-EVO_HD double open_unit(std::uint32_t w) { return (static_cast<double>(w) + 0.5) * 0x1p-32; }
-
 // A uniform float in [0, 1) with 24 random bits.
 EVO_HD float unit_float(std::uint32_t w) { return static_cast<float>(w >> 8) * 0x1p-24f; }
 
@@ -55,22 +52,25 @@ EVO_HD std::uint32_t uniform_below(std::uint32_t w, std::uint32_t n) {
   return static_cast<std::uint32_t>((static_cast<std::uint64_t>(w) * n) >> 32);
 }
 
-// A standard normal deviate by Marsaglia's polar method: each Philox call gives two
-// attempts; a rejection moves to the next attempt counter. Only + - * / sqrt and our
-// own log are used, so both compilers produce the same bits.
-EVO_HD double normal_draw(std::uint64_t seed, std::uint32_t generation, std::uint32_t who,
-                          std::uint32_t index, Purpose purpose) {
+// A standard normal deviate in float by Marsaglia's polar method: each Philox call gives
+// two attempts; a rejection moves to the next attempt counter. Only + - * / sqrt and our
+// own log are used, so both compilers produce the same bits. Float, not double: it runs
+// under warp divergence in breeding, where FP64 issue slots cost as much as the memory
+// traffic (docs/PERFORMANCE.md); genes are floats anyway.
+EVO_HD float normal_draw(std::uint64_t seed, std::uint32_t generation, std::uint32_t who, std::uint32_t index,
+                         Purpose purpose) {
   constexpr std::uint32_t kMaxCalls = 64;  // rejection of all 128 attempts: p < 1e-85
   for (std::uint32_t call = 0; call < kMaxCalls; ++call) {
     const Draw d = philox_draw(seed, generation, who, index, purpose, call);
     for (int pair = 0; pair < 2; ++pair) {
-      const double u = 2.0 * open_unit(d.w[2 * pair]) - 1.0;
-      const double v = 2.0 * open_unit(d.w[2 * pair + 1]) - 1.0;
-      const double s = u * u + v * v;
-      if (s < 1.0 && s > 0.0) return u * sqrt(-2.0 * hd_log(s) / s);
+      // u, v uniform in (-1, 1) on a grid of 2^-23, exact in float
+      const float u = static_cast<float>(static_cast<std::int32_t>(d.w[2 * pair] >> 8) - 8388608) * 0x1p-23f + 0x1p-24f;
+      const float v = static_cast<float>(static_cast<std::int32_t>(d.w[2 * pair + 1] >> 8) - 8388608) * 0x1p-23f + 0x1p-24f;
+      const float s = u * u + v * v;
+      if (s < 1.0f && s > 0.0f) return u * sqrtf(-2.0f * hd_logf(s) / s);
     }
   }
-  return 0.0;
+  return 0.0f;
 }
 
 }  // namespace evo

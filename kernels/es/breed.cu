@@ -71,6 +71,11 @@ dim3 row_grid(const EsConstants& c, int rows, int block, int quads_per_thread) {
 
 }  // namespace
 
+int breed_cuda_max_block() {
+  cudaFuncAttributes attr{};
+  return cudaFuncGetAttributes(&attr, breed_kernel) == cudaSuccess ? attr.maxThreadsPerBlock : 0;
+}
+
 Status init_population_cuda(const EsConstants& c, PopulationView& v, gpu::Stream stream, int block) {
   init_kernel<<<row_grid(c, c.mu, block, 1), block, 0, stream>>>(c, v);
   return gpu::launch_status("init_kernel");

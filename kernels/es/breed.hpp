@@ -36,9 +36,9 @@ EVO_HD Quad init_quad(const EsConstants& c, int i, int q) {
       if (c.init == InitDistribution::kUniform) {
         x = c.lower + unit_float(d.w[t]) * range;
       } else {
-        const double z = normal_draw(c.seed, 0, static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(k),
-                                     Purpose::kInitNormal);
-        x = c.init_mean + c.init_sigma * static_cast<float>(z);
+        const float z = normal_draw(c.seed, 0, static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(k),
+                                    Purpose::kInitNormal);
+        x = c.init_mean + c.init_sigma * z;
       }
       x = clamp_gene(c, x);
     }
@@ -49,9 +49,9 @@ EVO_HD Quad init_quad(const EsConstants& c, int i, int q) {
 
 // Gene k of offspring j of generation g after its mutation fired: x + sigma * N(0, 1), clamped.
 EVO_HD_COLD float mutated_gene(const EsConstants& c, std::uint32_t g, int j, int k, float x) {
-  const double z =
+  const float z =
       normal_draw(c.seed, g, static_cast<std::uint32_t>(j), static_cast<std::uint32_t>(k), Purpose::kMutateNormal);
-  return clamp_gene(c, x + c.mutation_sigma * static_cast<float>(z));
+  return clamp_gene(c, x + c.mutation_sigma * z);
 }
 
 // Mutates quad q of offspring j of generation g in place: each gene fires with the
@@ -78,6 +78,9 @@ void init_population_ref(const EsConstants& c, PopulationView& v, int threads);
 
 // Breeds the lambda offspring of generation g from the plan into their rows.
 void breed_ref(const EsConstants& c, PopulationView& v, std::uint32_t g, int threads);
+
+// The largest block the breeding kernel can be launched with (its register use decides).
+int breed_cuda_max_block();
 
 // CUDA versions: same results; block = threads per block (a launch shape, tuned).
 Status init_population_cuda(const EsConstants& c, PopulationView& v, gpu::Stream stream, int block);

@@ -137,7 +137,7 @@ class CudaEngine final : public Engine {
     if (shape_.breed_block == 0) {
       // breeding is idempotent, so timing it on the real plan changes nothing
       auto launch = [&](int block) { return breed_cuda(c_, view_, g, stream_, block); };
-      EVO_RETURN_IF_ERROR(tune("breed block", kBreedCandidates, launch, shape_.breed_block));
+      EVO_RETURN_IF_ERROR(tune("breed block", kBreedCandidates, breed_cuda_max_block(), launch, shape_.breed_block));
     }
     return breed_cuda(c_, view_, g, stream_, shape_.breed_block);
   }
@@ -180,17 +180,19 @@ class CudaEngine final : public Engine {
       auto launch = [&](int warps) {
         return tasks::evaluate_analytic_cuda(m_.task, batch, view_.offspring_fitness, stream_, warps);
       };
-      EVO_RETURN_IF_ERROR(tune("evaluate warps", kEvaluateCandidates, launch, shape_.evaluate_warps));
+      EVO_RETURN_IF_ERROR(tune("evaluate warps", kEvaluateCandidates, kEvaluateCandidates[4], launch, shape_.evaluate_warps));
     }
     return tasks::evaluate_analytic_cuda(m_.task, batch, view_.offspring_fitness, stream_, shape_.evaluate_warps);
   }
 
-  // Times each candidate shape (one warm-up, then kTuneRepeats launches) and keeps the fastest.
+  // Times each candidate shape up to `largest` (one warm-up, then kTuneRepeats launches)
+  // and keeps the fastest.
   template <std::size_t N, class Launch>
-  Status tune(const char* what, const int (&candidates)[N], Launch launch, int& chosen) {
+  Status tune(const char* what, const int (&candidates)[N], int largest, Launch launch, int& chosen) {
     float best_ms = 0.0f;
     std::string report;
     for (int candidate : candidates) {
+      if (candidate > largest) continue;
       EVO_RETURN_IF_ERROR(launch(candidate));
       EVO_CUDA_RETURN_IF_ERROR(cudaEventRecord(start_, stream_));
       for (int r = 0; r < kTuneRepeats; ++r) EVO_RETURN_IF_ERROR(launch(candidate));

@@ -3,6 +3,7 @@
 // one run, with achieved bandwidth against this card's measured device-to-device copy.
 //
 //   es_generation_bench [--sizes 100x512,1000x65536] [--json out.json] [--cpu-seconds 2]
+//                       [--mutation-rate 0.01] [--no-cpu]
 #include <cuda_runtime.h>
 
 #include <algorithm>
@@ -83,11 +84,12 @@ double time_generation(evo::es::Engine& e, int reps) {
   return t[t.size() / 2];
 }
 
-std::unique_ptr<evo::es::Engine> started(const Size& s, evo::Backend backend, std::string* refusal) {
+std::unique_ptr<evo::es::Engine> started(const Size& s, evo::Backend backend, float mutation_rate, std::string* refusal) {
   evo::JobSpec spec;
   spec.task = "sphere";
   spec.dimensions = s.length;
   spec.es.population = s.mu;
+  spec.es.mutation_rate = mutation_rate;
   spec.backend = backend;
   spec.threads = 1;
   auto e = evo::es::make_engine(*evo::compile_job(spec));
@@ -106,22 +108,32 @@ int main(int argc, char** argv) {
                            "10000x512,10000x1024,10000x65536,10000x1048576";
   std::string json_path;
   double cpu_seconds = 2.0;
-  for (int i = 1; i + 1 < argc; i += 2) {
+  float mutation_rate = 0.01f;
+  bool with_cpu = true;
+  for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];
+    if (flag == "--no-cpu") {
+      with_cpu = false;
+      continue;
+    }
+    if (i + 1 >= argc) break;
     if (flag == "--sizes") sizes_text = argv[i + 1];
     if (flag == "--json") json_path = argv[i + 1];
     if (flag == "--cpu-seconds") cpu_seconds = std::atof(argv[i + 1]);
+    if (flag == "--mutation-rate") mutation_rate = static_cast<float>(std::atof(argv[i + 1]));
+    ++i;
   }
   cudaDeviceProp prop{};
   check(cudaGetDeviceProperties(&prop, 0), "cudaGetDeviceProperties");
   const double copy_bw = copy_bandwidth();
+  std::printf("mutation rate %g\n", mutation_rate);
   std::printf("device: %s; measured device-to-device copy: %.0f GB/s (read + write)\n", prop.name, copy_bw / 1e9);
   std::printf("%7s %9s | %10s %10s %9s | %9s %7s | %s\n", "mu", "L", "gpu_us", "cpu_us", "speedup", "GB/s", "of_copy",
               "launch");
   std::string json = "[";
   for (const Size& s : parse_sizes(sizes_text)) {
     std::string refusal;
-    auto gpu = started(s, evo::Backend::kCuda, &refusal);
+    auto gpu = started(s, evo::Backend::kCuda, mutation_rate, &refusal);
     if (!gpu) {
       std::printf("%7d %9d | skipped: %s\n", s.mu, s.length, refusal.c_str());
       continue;
@@ -132,7 +144,7 @@ int main(int argc, char** argv) {
     const auto shape = gpu->launch_shape();
     gpu.reset();
     // CPU reference, one thread; few repetitions at the big sizes
-    auto cpu = started(s, evo::Backend::kCpu, &refusal);
+    auto cpu = with_cpu ? started(s, evo::Backend::kCpu, mutation_rate, &refusal) : nullptr;
     double cpu_s = 0.0;
     if (cpu) {
       const double once = time_generation(*cpu, 1);

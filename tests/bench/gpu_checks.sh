@@ -4,7 +4,7 @@
 #   tests/bench/gpu_checks.sh [PACK_DIR] [TORCH_VARIANTS]
 set -uo pipefail
 pack=${1:-gpu-pack}
-variants=${2:-eager,cuda-graph}
+variants=${2:-eager,cuda-graph}  # torch.compile variants add minutes of compilation
 out=${OUT:-/tmp/evo-gpu}
 mkdir -p "$out"
 export LD_LIBRARY_PATH=$pack/lib
@@ -15,7 +15,10 @@ for t in kernels_cuda_test common_test kernels_test; do
   echo "$t: $(grep -E '^\[  (PASSED|FAILED|SKIPPED)' "$out/$t.log" | tr '\n' ' ')"
 done
 "$pack/bin/layout_bench" 2>&1 | tee "$out/layout.txt"
-"$pack/bin/es_generation_bench" --json "$out/bench.json" 2>&1 | tee "$out/bench.txt"
+"$pack/bin/es_generation_bench" --json "$out/bench.json" 2>&1 | grep -v '\[info\]' | tee "$out/bench.txt"
+# the cost of mutation: the same generation with no gene mutated
+"$pack/bin/es_generation_bench" --no-cpu --mutation-rate 0 --sizes 1000x65536,1000x1048576,10000x65536 2>&1 |
+  grep -v '\[info\]' | tee "$out/bench_no_mutation.txt"
 PYTHONUNBUFFERED=1 timeout 300 python3 tests/bench/torch_generation.py --variants "$variants" \
   --json "$out/torch.json" >"$out/torch.txt" 2>&1 || status=1
 tail -n 16 "$out/torch.txt"

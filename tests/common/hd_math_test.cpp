@@ -20,6 +20,14 @@ TEST(HdMath, LogMatchesLibmAcrossMagnitudes) {
   EXPECT_TRUE(std::isnan(hd_log(-1.0)));
 }
 
+TEST(HdMath, FloatLogMatchesLibmOnTheUnitInterval) {
+  for (float x = 1e-30f; x <= 1.0f; x *= 1.0007f) {
+    const float want = std::log(x);
+    EXPECT_LE(std::fabs(hd_logf(x) - want), 2.0f * std::fabs(std::nextafter(want, 0.0f) - want) + 1e-7f) << x;
+  }
+  EXPECT_EQ(hd_logf(1.0f), 0.0f);
+}
+
 TEST(HdMath, ExpMatchesLibm) {
   for (double x = -700.0; x < 700.0; x += 0.731) EXPECT_LT(rel_err(hd_exp(x), std::exp(x)), 1e-15) << x;
   EXPECT_EQ(hd_exp(0.0), 1.0);
