@@ -23,6 +23,9 @@ __global__ void init_kernel(EsConstants c, PopulationView v) {
 // Each thread breeds kQuadsPerThread quads of one child, blockDim apart (coalesced), and
 // issues all their loads before any arithmetic so that several are in flight.
 constexpr int kQuadsPerThread = 4;
+constexpr int kGenesPerThread = 4 * kQuadsPerThread;  // bits of a thread's mutation mask
+constexpr int kMaxBreedBlock = 512;
+constexpr unsigned kFullWarp = 0xFFFFFFFFu;
 
 __device__ __forceinline__ Quad load_crossed(const float4* a, const float4* b, int q, int cut) {
   const int k0 = 4 * q;
@@ -35,17 +38,57 @@ __device__ __forceinline__ Quad load_crossed(const float4* a, const float4* b, i
   return x;
 }
 
-__global__ void breed_kernel(EsConstants c, PopulationView v, std::uint32_t g) {
+// Mutation deviates, computed by the whole warp: with rate 0.01 most warps hold a few
+// mutated genes among their 512, and computing each deviate where its gene lives would
+// run the polar method once per gene position with the other lanes idle. Instead the
+// warp numbers its events, lane l computes event l (then l + 32, ...), and writes the
+// deviate to its owner's slot in shared memory; owners apply them from there.
+__device__ void warp_deviates(const EsConstants& c, std::uint32_t g, int j, int q0, int step, unsigned mask,
+                              float* deviates) {
+  const int lane = static_cast<int>(threadIdx.x) % 32;
+  const int count = __popc(mask);
+  int inclusive = count;
+  for (int d = 1; d < 32; d *= 2) {
+    const int up = __shfl_up_sync(kFullWarp, inclusive, d);
+    if (lane >= d) inclusive += up;
+  }
+  const int exclusive = inclusive - count;
+  const int total = __shfl_sync(kFullWarp, inclusive, 31);
+  const int warp_first = static_cast<int>(threadIdx.x) - lane;
+  for (int base = 0; base < total; base += 32) {
+    const int e = base + lane;
+    // owner: the last lane whose first event is <= e
+    int owner = 0;
+    for (int s = 16; s >= 1; s /= 2) {
+      const int probe = __shfl_sync(kFullWarp, exclusive, (owner + s) & 31);
+      if (owner + s < 32 && probe <= e) owner += s;
+    }
+    unsigned m = __shfl_sync(kFullWarp, mask, owner);
+    const int rank = e - __shfl_sync(kFullWarp, exclusive, owner);
+    if (e < total) {
+      for (int r = 0; r < rank; ++r) m &= m - 1;
+      const int bit = __ffs(static_cast<int>(m)) - 1;
+      const int q = q0 + (bit / 4) * step;
+      deviates[(warp_first + owner) * kGenesPerThread + bit] = mutation_deviate(c, g, j, 4 * q + bit % 4);
+    }
+  }
+  __syncwarp();
+}
+
+__global__ void __launch_bounds__(kMaxBreedBlock) breed_kernel(EsConstants c, PopulationView v, std::uint32_t g) {
+  extern __shared__ float deviates[];  // [blockDim.x x kGenesPerThread]
   const int nq = quads_per_row(c);
   const int q0 = static_cast<int>(blockIdx.x * blockDim.x * kQuadsPerThread + threadIdx.x);
-  if (q0 >= nq) return;
   const int step = static_cast<int>(blockDim.x);
+  // whole warps stay to the end: the deviate exchange needs every lane
+  if (__all_sync(kFullWarp, q0 >= nq)) return;
   for (int j = static_cast<int>(blockIdx.y); j < c.lambda; j += static_cast<int>(gridDim.y)) {
     const int cut = v.plan_cut[j];
     const float4* a = reinterpret_cast<const float4*>(v.genes + static_cast<std::size_t>(v.plan_a[j]) * c.row_stride);
     const float4* b = reinterpret_cast<const float4*>(v.genes + static_cast<std::size_t>(v.plan_b[j]) * c.row_stride);
     float4* child = reinterpret_cast<float4*>(v.genes + static_cast<std::size_t>(v.offspring_slot[j]) * c.row_stride);
     Quad x[kQuadsPerThread];
+    unsigned mask = 0;
 #pragma unroll
     for (int t = 0; t < kQuadsPerThread; ++t) {
       const int q = q0 + t * step;
@@ -54,11 +97,22 @@ __global__ void breed_kernel(EsConstants c, PopulationView v, std::uint32_t g) {
 #pragma unroll
     for (int t = 0; t < kQuadsPerThread; ++t) {
       const int q = q0 + t * step;
-      if (q < nq) {
-        mutate_quad(c, g, j, q, x[t]);
-        child[q] = to_float4(x[t]);
-      }
+      if (q < nq) mask |= mutation_mask(c, g, j, q) << (4 * t);
     }
+    if (__any_sync(kFullWarp, mask != 0)) warp_deviates(c, g, j, q0, step, mask, deviates);
+    float* mine = deviates + threadIdx.x * kGenesPerThread;
+#pragma unroll
+    for (int t = 0; t < kQuadsPerThread; ++t) {
+      const int q = q0 + t * step;
+      if (q >= nq) continue;
+#pragma unroll
+      for (int i = 0; i < 4; ++i) {
+        if (mask & (1u << (4 * t + i))) x[t].v[i] = apply_deviate(c, x[t].v[i], mine[4 * t + i]);
+      }
+      zero_padding(c, q, x[t]);
+      child[q] = to_float4(x[t]);
+    }
+    __syncwarp();  // the deviate slots are reused by the next child
   }
 }
 
@@ -73,7 +127,8 @@ dim3 row_grid(const EsConstants& c, int rows, int block, int quads_per_thread) {
 
 int breed_cuda_max_block() {
   cudaFuncAttributes attr{};
-  return cudaFuncGetAttributes(&attr, breed_kernel) == cudaSuccess ? attr.maxThreadsPerBlock : 0;
+  const int limit = cudaFuncGetAttributes(&attr, breed_kernel) == cudaSuccess ? attr.maxThreadsPerBlock : 0;
+  return limit < kMaxBreedBlock ? limit : kMaxBreedBlock;
 }
 
 Status init_population_cuda(const EsConstants& c, PopulationView& v, gpu::Stream stream, int block) {
@@ -82,7 +137,8 @@ Status init_population_cuda(const EsConstants& c, PopulationView& v, gpu::Stream
 }
 
 Status breed_cuda(const EsConstants& c, PopulationView& v, std::uint32_t g, gpu::Stream stream, int block) {
-  breed_kernel<<<row_grid(c, c.lambda, block, kQuadsPerThread), block, 0, stream>>>(c, v, g);
+  const std::size_t shared = static_cast<std::size_t>(block) * kGenesPerThread * sizeof(float);
+  breed_kernel<<<row_grid(c, c.lambda, block, kQuadsPerThread), block, shared, stream>>>(c, v, g);
   return gpu::launch_status("breed_kernel");
 }
 

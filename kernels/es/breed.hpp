@@ -47,26 +47,41 @@ EVO_HD Quad init_quad(const EsConstants& c, int i, int q) {
   return out;
 }
 
-// Gene k of offspring j of generation g after its mutation fired: x + sigma * N(0, 1), clamped.
-EVO_HD_COLD float mutated_gene(const EsConstants& c, std::uint32_t g, int j, int k, float x) {
-  const float z =
-      normal_draw(c.seed, g, static_cast<std::uint32_t>(j), static_cast<std::uint32_t>(k), Purpose::kMutateNormal);
-  return clamp_gene(c, x + c.mutation_sigma * z);
+// A gene after its mutation fired with deviate z ~ N(0, 1): x + sigma * z, clamped.
+EVO_HD float apply_deviate(const EsConstants& c, float x, float z) { return clamp_gene(c, x + c.mutation_sigma * z); }
+
+// The deviate of gene k of offspring j of generation g.
+EVO_HD_COLD float mutation_deviate(const EsConstants& c, std::uint32_t g, int j, int k) {
+  return normal_draw(c.seed, g, static_cast<std::uint32_t>(j), static_cast<std::uint32_t>(k), Purpose::kMutateNormal);
 }
 
-// Mutates quad q of offspring j of generation g in place: each gene fires with the
-// mutation rate; padding past L is set to 0.
-EVO_HD void mutate_quad(const EsConstants& c, std::uint32_t g, int j, int q, Quad& x) {
+// Which genes of quad q of offspring j mutate in generation g: bit t for gene 4q + t
+// (each fires with the mutation rate; padding past L never does).
+EVO_HD unsigned mutation_mask(const EsConstants& c, std::uint32_t g, int j, int q) {
   const Draw gate = philox_draw(c.seed, g, static_cast<std::uint32_t>(j), static_cast<std::uint32_t>(q),
                                 Purpose::kMutateGate);
+  unsigned mask = 0;
   for (int t = 0; t < 4; ++t) {
-    const int k = 4 * q + t;
-    if (k >= c.length) {
-      x.v[t] = 0.0f;
-    } else if (gate.w[t] < c.mutation_threshold) {
-      x.v[t] = mutated_gene(c, g, j, k, x.v[t]);
-    }
+    if (4 * q + t < c.length && gate.w[t] < c.mutation_threshold) mask |= 1u << t;
   }
+  return mask;
+}
+
+// Sets the genes of quad q that lie past L (row padding) to 0.
+EVO_HD void zero_padding(const EsConstants& c, int q, Quad& x) {
+  for (int t = 0; t < 4; ++t) {
+    if (4 * q + t >= c.length) x.v[t] = 0.0f;
+  }
+}
+
+// Mutates quad q of offspring j of generation g in place (the CPU path; the CUDA kernel
+// computes the same deviates cooperatively per warp and applies them the same way).
+EVO_HD void mutate_quad(const EsConstants& c, std::uint32_t g, int j, int q, Quad& x) {
+  const unsigned mask = mutation_mask(c, g, j, q);
+  for (int t = 0; t < 4; ++t) {
+    if (mask & (1u << t)) x.v[t] = apply_deviate(c, x.v[t], mutation_deviate(c, g, j, 4 * q + t));
+  }
+  zero_padding(c, q, x);
 }
 
 // Quads per genome row.
@@ -79,7 +94,7 @@ void init_population_ref(const EsConstants& c, PopulationView& v, int threads);
 // Breeds the lambda offspring of generation g from the plan into their rows.
 void breed_ref(const EsConstants& c, PopulationView& v, std::uint32_t g, int threads);
 
-// The largest block the breeding kernel can be launched with (its register use decides).
+// The largest block the breeding kernel can be launched with.
 int breed_cuda_max_block();
 
 // CUDA versions: same results; block = threads per block (a launch shape, tuned).

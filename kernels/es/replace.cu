@@ -14,7 +14,9 @@ namespace evo::es {
 namespace {
 
 constexpr int kKeyThreads = 256;
-constexpr int kStepThreads = 1024;  // one block; the results do not depend on this
+constexpr int kStepThreads = 512;  // one block; the results do not depend on this
+constexpr int kScanItems = 8;
+constexpr int kScanChunk = kStepThreads * kScanItems;
 
 using ScanU64 = cub::BlockScan<std::uint64_t, kStepThreads>;
 using ScanI32 = cub::BlockScan<std::int32_t, kStepThreads>;
@@ -24,10 +26,6 @@ struct StepShared {
     ScanU64::TempStorage u64;
     ScanI32::TempStorage i32;
   } scan;
-  int n_finite;
-  int parents_finite;
-  double mean;
-  double sq;
 };
 
 __global__ void __launch_bounds__(kKeyThreads) key_kernel(PopulationView v, ReplaceArgs a) {
@@ -38,36 +36,46 @@ __global__ void __launch_bounds__(kKeyThreads) key_kernel(PopulationView v, Repl
   v.entries[e] = e;
 }
 
-// Inclusive prefix sums of value(i) for i in [0, n), chunk by chunk; store(i, sum) for
-// each i. Returns the total to every thread.
+// Inclusive prefix sums of value(i) for i in [0, n), chunk by chunk, each thread taking
+// kScanItems consecutive items (their loads in flight together); store(i, sum) for each
+// i. Returns the total to every thread.
 template <class T, class Scan, class Value, class Store>
 __device__ T block_inclusive_scan(typename Scan::TempStorage& tmp, int n, Value value, Store store) {
   T carry = 0;
-  for (int base = 0; base < n; base += kStepThreads) {
-    const int i = base + static_cast<int>(threadIdx.x);
-    const T x = i < n ? value(i) : T{0};
-    T inclusive;
+  for (int base = 0; base < n; base += kScanChunk) {
+    const int first = base + static_cast<int>(threadIdx.x) * kScanItems;
+    T x[kScanItems];
+#pragma unroll
+    for (int t = 0; t < kScanItems; ++t) x[t] = first + t < n ? static_cast<T>(value(first + t)) : T{0};
+    T inclusive[kScanItems];
     T chunk_total;
     Scan(tmp).InclusiveSum(x, inclusive, chunk_total);
-    if (i < n) store(i, carry + inclusive);
+#pragma unroll
+    for (int t = 0; t < kScanItems; ++t) {
+      if (first + t < n) store(first + t, carry + inclusive[t]);
+    }
     carry += chunk_total;
     __syncthreads();
   }
   return carry;
 }
 
-// First index in [0, n) whose predicate fails, for a predicate true on a prefix.
+// The first index in [0, n) where pred fails, for a pred true on a prefix: every thread
+// probes one point per round, narrowing the bracket kStepThreads-fold per round.
 template <class Pred>
-__device__ int partition_point(int n, Pred pred) {
+__device__ int block_partition_point(int n, Pred pred) {
   int lo = 0;
-  int hi = n;
-  while (lo < hi) {
-    const int mid = lo + (hi - lo) / 2;
-    if (pred(mid)) {
-      lo = mid + 1;
-    } else {
-      hi = mid;
-    }
+  int len = n;  // the answer lies in [lo, lo + len]
+  while (len > 0) {
+    const int stride = (len + kStepThreads - 1) / kStepThreads;
+    const int probe = lo + static_cast<int>(threadIdx.x) * stride;
+    const int end = lo + len;
+    const int trues = __syncthreads_count(probe < end && pred(probe));
+    if (trues == 0) break;  // pred(lo) fails
+    const int next_lo = lo + (trues - 1) * stride + 1;
+    const int next_end = min(lo + trues * stride, end);
+    lo = next_lo;
+    len = next_end - next_lo;
   }
   return lo;
 }
@@ -89,9 +97,7 @@ __global__ void __launch_bounds__(kStepThreads)
   };
 
   // wheel over the ranked pool
-  if (tid == 0) sh.n_finite = partition_point(n, [&](int p) { return v.sorted_keys[p] != kNonFiniteKey; });
-  __syncthreads();
-  const int n_finite = sh.n_finite;
+  const int n_finite = block_partition_point(n, [&](int p) { return v.sorted_keys[p] != kNonFiniteKey; });
   const float f_best = fitness_of(v.sorted_entries[0]);
   const float f_worst = n_finite > 0 ? fitness_of(v.sorted_entries[n_finite - 1]) : f_best;
   const std::uint64_t total = block_inclusive_scan<std::uint64_t, ScanU64>(
@@ -126,14 +132,10 @@ __global__ void __launch_bounds__(kStepThreads)
   const float* parent_fitness = v.next_parent_fitness;
 
   // champion, and the finite parents' sums in lane_sum order (warp 0)
-  if (tid == 0) {
-    if (n_finite > 0 && improves_champion(*v.champion, f_best)) {
-      *v.champion = {slot_of(v.sorted_entries[0]), f_best, static_cast<std::int64_t>(a.generation)};
-    }
-    sh.parents_finite = partition_point(c.mu, [&](int i) { return is_finite(parent_fitness[i]); });
+  if (tid == 0 && n_finite > 0 && improves_champion(*v.champion, f_best)) {
+    *v.champion = {slot_of(v.sorted_entries[0]), f_best, static_cast<std::int64_t>(a.generation)};
   }
-  __syncthreads();
-  const int parents_finite = sh.parents_finite;
+  const int parents_finite = block_partition_point(c.mu, [&](int i) { return is_finite(parent_fitness[i]); });
   if (tid < kSumLanes) {
     const double mean =
         lane_sum_warp(parents_finite, [&](int i) { return static_cast<double>(parent_fitness[i]); }) / parents_finite;
