@@ -1,5 +1,6 @@
 // CUDA replacement: CUB radix sort of the pool's keys, then one block that does the rest
 // of the step (replace.hpp) so that a generation costs few launches at small sizes.
+#include <cub/block/block_radix_sort.cuh>
 #include <cub/block/block_scan.cuh>
 #include <cub/device/device_radix_sort.cuh>
 
@@ -17,14 +18,19 @@ constexpr int kKeyThreads = 256;
 constexpr int kStepThreads = 512;  // one block; the results do not depend on this
 constexpr int kScanItems = 8;
 constexpr int kScanChunk = kStepThreads * kScanItems;
+// pools up to this size are ranked inside the step kernel (saving two launches a generation)
+constexpr int kSortItems = 4;
+constexpr int kFusedSortMaxPool = kStepThreads * kSortItems;
 
 using ScanU64 = cub::BlockScan<std::uint64_t, kStepThreads>;
 using ScanI32 = cub::BlockScan<std::int32_t, kStepThreads>;
+using BlockSort = cub::BlockRadixSort<std::uint32_t, kStepThreads, kSortItems, std::int32_t>;
 
 struct StepShared {
   union {
     ScanU64::TempStorage u64;
     ScanI32::TempStorage i32;
+    BlockSort::TempStorage sort;
   } scan;
 };
 
@@ -84,6 +90,10 @@ __device__ int block_partition_point(int n, Pred pred) {
 // shared-memory latency, not global), else v.prefix.
 extern __shared__ std::uint64_t s_wheel[];
 
+// kFusedSort: rank the pool here (it has at most kFusedSortMaxPool entries); otherwise
+// key_kernel and CUB's device radix sort have ranked it. Both sorts are stable radix
+// sorts of the same keys, so they give the same order.
+template <bool kFusedSort>
 __global__ void __launch_bounds__(kStepThreads)
     step_kernel(EsConstants c, PopulationView v, ReplaceArgs a, bool shared_wheel) {
   __shared__ StepShared sh;
@@ -95,6 +105,28 @@ __global__ void __launch_bounds__(kStepThreads)
   auto fitness_of = [&](int e) {
     return e < a.parents_in ? v.parent_fitness[e] : v.offspring_fitness[e - a.parents_in];
   };
+
+  // rank (entries past n sort last: their key ties the non-finite ones, their index is larger)
+  if constexpr (kFusedSort) {
+    std::uint32_t keys[kSortItems];
+    std::int32_t entries[kSortItems];
+#pragma unroll
+    for (int t = 0; t < kSortItems; ++t) {
+      const int e = tid * kSortItems + t;
+      keys[t] = e < n ? descending_key(fitness_of(e)) : kNonFiniteKey;
+      entries[t] = e;
+    }
+    BlockSort(sh.scan.sort).Sort(keys, entries);
+#pragma unroll
+    for (int t = 0; t < kSortItems; ++t) {
+      const int p = tid * kSortItems + t;
+      if (p < n) {
+        v.sorted_keys[p] = keys[t];
+        v.sorted_entries[p] = entries[t];
+      }
+    }
+    __syncthreads();
+  }
 
   // wheel over the ranked pool
   const int n_finite = block_partition_point(n, [&](int p) { return v.sorted_keys[p] != kNonFiniteKey; });
@@ -196,8 +228,9 @@ Status prepare_replace_cuda(const EsConstants& c, ReplaceCudaResources& r) {
   const std::size_t wheel_bytes = (static_cast<std::size_t>(c.mu) + c.lambda) * sizeof(std::uint64_t);
   r.shared_wheel = wheel_bytes + sizeof(StepShared) <= static_cast<std::size_t>(optin);
   if (r.shared_wheel) {
-    EVO_CUDA_RETURN_IF_ERROR(
-        cudaFuncSetAttribute(step_kernel, cudaFuncAttributeMaxDynamicSharedMemorySize, static_cast<int>(wheel_bytes)));
+    const int bytes = static_cast<int>(wheel_bytes);
+    EVO_CUDA_RETURN_IF_ERROR(cudaFuncSetAttribute(step_kernel<true>, cudaFuncAttributeMaxDynamicSharedMemorySize, bytes));
+    EVO_CUDA_RETURN_IF_ERROR(cudaFuncSetAttribute(step_kernel<false>, cudaFuncAttributeMaxDynamicSharedMemorySize, bytes));
   }
   return Status::ok();
 }
@@ -205,13 +238,17 @@ Status prepare_replace_cuda(const EsConstants& c, ReplaceCudaResources& r) {
 Status replace_cuda(const EsConstants& c, PopulationView& v, const ReplaceArgs& a, const ReplaceCudaResources& r,
                     gpu::Stream stream) {
   const int n = a.parents_in + a.offspring_in;
-  key_kernel<<<(n + kKeyThreads - 1) / kKeyThreads, kKeyThreads, 0, stream>>>(v, a);
-  EVO_RETURN_IF_ERROR(gpu::launch_status("key_kernel"));
-  std::size_t bytes = r.sort_scratch_bytes;
-  EVO_CUDA_RETURN_IF_ERROR(cub::DeviceRadixSort::SortPairs(r.sort_scratch, bytes, v.keys, v.sorted_keys, v.entries,
-                                                           v.sorted_entries, n, 0, 32, stream));
   const std::size_t wheel_bytes = r.shared_wheel ? static_cast<std::size_t>(n) * sizeof(std::uint64_t) : 0;
-  step_kernel<<<1, kStepThreads, wheel_bytes, stream>>>(c, v, a, r.shared_wheel);
+  if (n <= kFusedSortMaxPool) {
+    step_kernel<true><<<1, kStepThreads, wheel_bytes, stream>>>(c, v, a, r.shared_wheel);
+  } else {
+    key_kernel<<<(n + kKeyThreads - 1) / kKeyThreads, kKeyThreads, 0, stream>>>(v, a);
+    EVO_RETURN_IF_ERROR(gpu::launch_status("key_kernel"));
+    std::size_t bytes = r.sort_scratch_bytes;
+    EVO_CUDA_RETURN_IF_ERROR(cub::DeviceRadixSort::SortPairs(r.sort_scratch, bytes, v.keys, v.sorted_keys, v.entries,
+                                                             v.sorted_entries, n, 0, 32, stream));
+    step_kernel<false><<<1, kStepThreads, wheel_bytes, stream>>>(c, v, a, r.shared_wheel);
+  }
   EVO_RETURN_IF_ERROR(gpu::launch_status("step_kernel"));
   std::swap(v.parent_slot, v.next_parent_slot);
   std::swap(v.parent_fitness, v.next_parent_fitness);
