@@ -1,8 +1,8 @@
 // evo-run: evolves one job in this process and shows its progress; optionally saves the champion.
 //
 //   evo-run --task rastrigin --dimensions 30 --generations 500 --champion best.json
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
 
 #include <cstdio>
 #include <map>
@@ -41,8 +41,8 @@ int main(int argc, char** argv) {
   app.add_option("--mutation-sigma", spec.es.mutation_sigma, "std of a mutation, gene units")->capture_default_str();
   app.add_option("--elite-fraction", spec.es.elite_fraction, "fraction of mu kept by rank")->capture_default_str();
   app.add_option("--shaping", spec.es.shaping, "roulette fitness shaping: minmax or rank")
-      ->transform(CLI::CheckedTransformer(std::map<std::string, evo::Shaping>{{"minmax", evo::Shaping::kMinMax},
-                                                                                {"rank", evo::Shaping::kRank}}));
+      ->transform(CLI::CheckedTransformer(
+          std::map<std::string, evo::Shaping>{{"minmax", evo::Shaping::kMinMax}, {"rank", evo::Shaping::kRank}}));
   app.add_option("--init", spec.init, "initial genes: uniform or normal")
       ->transform(CLI::CheckedTransformer(std::map<std::string, evo::InitDistribution>{
           {"uniform", evo::InitDistribution::kUniform}, {"normal", evo::InitDistribution::kNormal}}));

@@ -8,7 +8,10 @@
 namespace evo {
 
 ProgressLine::ProgressLine(std::FILE* out, std::int64_t budget, int every)
-    : out_(out), budget_(budget), every_(std::max(1, every)), terminal_(isatty(fileno(out)) != 0),
+    : out_(out),
+      budget_(budget),
+      every_(std::max(1, every)),
+      terminal_(isatty(fileno(out)) != 0),
       start_(std::chrono::steady_clock::now()) {}
 
 std::string ProgressLine::format(const es::GenerationStats& s, std::int64_t budget, double rate) {
@@ -25,7 +28,8 @@ std::string ProgressLine::format(const es::GenerationStats& s, std::int64_t budg
     eta = buf;
   }
   char line[256];
-  std::snprintf(line, sizeof line, "gen %6lld/%lld [%s] %3.0f%%  best %-12.6g mean %-12.6g std %-10.4g %7.1f gen/s  ETA %s",
+  std::snprintf(line, sizeof line,
+                "gen %6lld/%lld [%s] %3.0f%%  best %-12.6g mean %-12.6g std %-10.4g %7.1f gen/s  ETA %s",
                 static_cast<long long>(s.generation), static_cast<long long>(budget), bar.c_str(), 100.0 * done,
                 static_cast<double>(s.best_ever), s.mean, s.std, rate, eta.c_str());
   return line;

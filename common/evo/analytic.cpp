@@ -12,10 +12,14 @@ std::optional<AnalyticFunction> analytic_function_from_name(std::string_view nam
 
 const char* analytic_function_name(AnalyticFunction f) {
   switch (f) {
-    case AnalyticFunction::kSphere: return "sphere";
-    case AnalyticFunction::kRastrigin: return "rastrigin";
-    case AnalyticFunction::kRosenbrock: return "rosenbrock";
-    case AnalyticFunction::kAckley: return "ackley";
+    case AnalyticFunction::kSphere:
+      return "sphere";
+    case AnalyticFunction::kRastrigin:
+      return "rastrigin";
+    case AnalyticFunction::kRosenbrock:
+      return "rosenbrock";
+    case AnalyticFunction::kAckley:
+      return "ackley";
   }
   return "unknown";
 }
@@ -23,9 +27,12 @@ const char* analytic_function_name(AnalyticFunction f) {
 double analytic_default_bound(AnalyticFunction f) {
   switch (f) {
     case AnalyticFunction::kSphere:
-    case AnalyticFunction::kRastrigin: return 5.12;
-    case AnalyticFunction::kRosenbrock: return 2.048;
-    case AnalyticFunction::kAckley: return 32.768;
+    case AnalyticFunction::kRastrigin:
+      return 5.12;
+    case AnalyticFunction::kRosenbrock:
+      return 2.048;
+    case AnalyticFunction::kAckley:
+      return 32.768;
   }
   return 1.0;
 }

@@ -24,8 +24,12 @@ json to_json(const JobSpec& s) {
              {"crossover_rate", s.es.crossover_rate}, {"mutation_rate", s.es.mutation_rate},
              {"mutation_sigma", s.es.mutation_sigma}, {"elite_fraction", s.es.elite_fraction},
              {"shaping", shaping_name(s.es.shaping)}};
-  json j = {{"task", s.task}, {"dimensions", s.dimensions}, {"es", es},
-            {"init", init_distribution_name(s.init)}, {"generations", s.generations}, {"seed", s.seed}};
+  json j = {{"task", s.task},
+            {"dimensions", s.dimensions},
+            {"es", es},
+            {"init", init_distribution_name(s.init)},
+            {"generations", s.generations},
+            {"seed", s.seed}};
   if (s.lower) j["lower"] = *s.lower;
   if (s.upper) j["upper"] = *s.upper;
   if (s.init_sigma) j["init_sigma"] = *s.init_sigma;
@@ -60,10 +64,10 @@ JobSpec spec_from_json(const json& j) {
 const char* evo_version() { return "0.1.0"; }
 
 Status write_champion(const std::string& path, const ChampionRecord& r) {
-  const json j = {{"format", "evo.champion"}, {"version", kChampionFormatVersion},
+  const json j = {{"format", "evo.champion"},     {"version", kChampionFormatVersion},
                   {"evo_version", evo_version()}, {"job", to_json(r.spec)},
-                  {"backend", r.backend},     {"generation", r.generation},
-                  {"fitness", r.fitness},     {"genes", r.genes}};
+                  {"backend", r.backend},         {"generation", r.generation},
+                  {"fitness", r.fitness},         {"genes", r.genes}};
   const std::string text = j.dump(1) + "\n";
   const std::string tmp = path + ".tmp";
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
@@ -114,8 +118,8 @@ Expected<ChampionRecord> read_champion(const std::string& path) {
     r.fitness = j.at("fitness").get<float>();
     r.genes = j.at("genes").get<std::vector<float>>();
     if (static_cast<int>(r.genes.size()) != r.spec.dimensions) {
-      return invalid_argument(path + ": genes has " + std::to_string(r.genes.size()) + " values, dimensions = " +
-                              std::to_string(r.spec.dimensions));
+      return invalid_argument(path + ": genes has " + std::to_string(r.genes.size()) +
+                              " values, dimensions = " + std::to_string(r.spec.dimensions));
     }
     return r;
   } catch (const json::exception& e) {

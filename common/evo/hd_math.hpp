@@ -16,42 +16,10 @@ inline constexpr double kLn2Lo = 1.90821492927058770002e-10;  // ln 2 - kLn2Hi
 inline constexpr double kTwoPi = 6.28318530717958647692;
 inline constexpr double kE = 2.71828182845904523536;
 inline constexpr std::uint64_t kPosInfBits = 0x7FF0000000000000ull;
-inline constexpr std::uint64_t kNegInfBits = 0xFFF0000000000000ull;
 inline constexpr std::uint64_t kNanBits = 0x7FF8000000000000ull;
 
-// Natural logarithm for finite x > 0 (normal numbers); returns -inf for 0, NaN below.
-EVO_HD double hd_log(double x) {
-  if (!(x > 0.0)) return double_from_bits(x == 0.0 ? kNegInfBits : kNanBits);
-  // x = m * 2^e with m in [sqrt(1/2), sqrt(2))
-  std::uint64_t u = bits_of(x);
-  int e = static_cast<int>((u >> 52) & 0x7FF) - 1023;
-  u = (u & 0x000FFFFFFFFFFFFFull) | 0x3FF0000000000000ull;
-  double m = double_from_bits(u);
-  if (m > 1.4142135623730951) {
-    m = m * 0.5;
-    e += 1;
-  }
-  // log m = 2 atanh(t), t = (m - 1) / (m + 1), |t| < 0.172: odd series to t^23
-  const double t = (m - 1.0) / (m + 1.0);
-  const double t2 = t * t;
-  double p = 1.0 / 23.0;
-  p = p * t2 + 1.0 / 21.0;
-  p = p * t2 + 1.0 / 19.0;
-  p = p * t2 + 1.0 / 17.0;
-  p = p * t2 + 1.0 / 15.0;
-  p = p * t2 + 1.0 / 13.0;
-  p = p * t2 + 1.0 / 11.0;
-  p = p * t2 + 1.0 / 9.0;
-  p = p * t2 + 1.0 / 7.0;
-  p = p * t2 + 1.0 / 5.0;
-  p = p * t2 + 1.0 / 3.0;
-  const double log_m = 2.0 * t + 2.0 * t * t2 * p;
-  const double de = static_cast<double>(e);
-  return de * kLn2Hi + (log_m + de * kLn2Lo);
-}
-
 // Natural logarithm in float for normal x in (0, 1] (the polar method's argument);
-// within 2 ulp of float. Cheaper than hd_log where float precision is all that is used.
+// within 2 ulp of float. Float is all the polar method needs.
 EVO_HD float hd_logf(float x) {
   std::uint32_t u = bits_of(x);
   int e = static_cast<int>((u >> 23) & 0xFF) - 127;
@@ -123,7 +91,7 @@ EVO_HD double cos_small(double theta) {
 }
 EVO_HD double sin_small(double theta) {
   const double t2 = theta * theta;
-  double p = 1.0 / 355687428096000.0;  // 1/17!
+  double p = 1.0 / 355687428096000.0;   // 1/17!
   p = -p * t2 + 1.0 / 1307674368000.0;  // 1/15!
   p = -p * t2 + 1.0 / 6227020800.0;
   p = -p * t2 + 1.0 / 39916800.0;

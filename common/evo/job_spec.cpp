@@ -87,7 +87,8 @@ Expected<JobModel> compile_job(const JobSpec& spec) {
   }
 
   if (spec.generations < 1 || spec.generations > kMaxGenerations) {
-    return out_of_range("generations", static_cast<double>(spec.generations), "in [1, " + std::to_string(kMaxGenerations) + "]");
+    return out_of_range("generations", static_cast<double>(spec.generations),
+                        "in [1, " + std::to_string(kMaxGenerations) + "]");
   }
   m.generations = spec.generations;
   if (spec.target_fitness && !std::isfinite(*spec.target_fitness)) {
@@ -111,9 +112,12 @@ const char* init_distribution_name(InitDistribution d) {
 
 const char* backend_name(Backend b) {
   switch (b) {
-    case Backend::kAuto: return "auto";
-    case Backend::kCpu: return "cpu";
-    case Backend::kCuda: return "cuda";
+    case Backend::kAuto:
+      return "auto";
+    case Backend::kCpu:
+      return "cpu";
+    case Backend::kCuda:
+      return "cuda";
   }
   return "unknown";
 }

@@ -47,7 +47,7 @@ struct EsParams {
 struct JobSpec {
   std::string task = "sphere";  // sphere, rastrigin, rosenbrock, ackley
   int dimensions = 30;          // genome length L
-  std::optional<float> lower;  // gene bounds; unset: the task's customary box
+  std::optional<float> lower;   // gene bounds; unset: the task's customary box
   std::optional<float> upper;
   InitDistribution init = InitDistribution::kUniform;
   std::optional<float> init_sigma;  // unset: (upper - lower) / 6

@@ -30,8 +30,8 @@ struct Draw {
   std::uint32_t w[4];
 };
 
-EVO_HD Draw philox_draw(std::uint64_t seed, std::uint32_t generation, std::uint32_t who,
-                        std::uint32_t index, Purpose purpose, std::uint32_t attempt = 0) {
+EVO_HD Draw philox_draw(std::uint64_t seed, std::uint32_t generation, std::uint32_t who, std::uint32_t index,
+                        Purpose purpose, std::uint32_t attempt = 0) {
   using Rng = r123::Philox4x32;
   Rng::ctr_type ctr = {{generation, who, index, static_cast<std::uint32_t>(purpose) | (attempt << 8)}};
   Rng::key_type key = {{static_cast<std::uint32_t>(seed), static_cast<std::uint32_t>(seed >> 32)}};
@@ -65,7 +65,8 @@ EVO_HD float normal_draw(std::uint64_t seed, std::uint32_t generation, std::uint
     for (int pair = 0; pair < 2; ++pair) {
       // u, v uniform in (-1, 1) on a grid of 2^-23, exact in float
       const float u = static_cast<float>(static_cast<std::int32_t>(d.w[2 * pair] >> 8) - 8388608) * 0x1p-23f + 0x1p-24f;
-      const float v = static_cast<float>(static_cast<std::int32_t>(d.w[2 * pair + 1] >> 8) - 8388608) * 0x1p-23f + 0x1p-24f;
+      const float v =
+          static_cast<float>(static_cast<std::int32_t>(d.w[2 * pair + 1] >> 8) - 8388608) * 0x1p-23f + 0x1p-24f;
       const float s = u * u + v * v;
       if (s < 1.0f && s > 0.0f) return u * sqrtf(-2.0f * hd_logf(s) / s);
     }

@@ -37,18 +37,10 @@ class [[nodiscard]] Status {
 };
 
 // Shorthands for the error codes used most.
-inline Status invalid_argument(std::string message) {
-  return {StatusCode::kInvalidArgument, std::move(message)};
-}
-inline Status resource_exhausted(std::string message) {
-  return {StatusCode::kResourceExhausted, std::move(message)};
-}
-inline Status internal_error(std::string message) {
-  return {StatusCode::kInternal, std::move(message)};
-}
-inline Status unavailable(std::string message) {
-  return {StatusCode::kUnavailable, std::move(message)};
-}
+inline Status invalid_argument(std::string message) { return {StatusCode::kInvalidArgument, std::move(message)}; }
+inline Status resource_exhausted(std::string message) { return {StatusCode::kResourceExhausted, std::move(message)}; }
+inline Status internal_error(std::string message) { return {StatusCode::kInternal, std::move(message)}; }
+inline Status unavailable(std::string message) { return {StatusCode::kUnavailable, std::move(message)}; }
 
 // The name of a status code, for messages and logs.
 const char* status_code_name(StatusCode code);
@@ -57,7 +49,7 @@ const char* status_code_name(StatusCode code);
 template <class T>
 class [[nodiscard]] Expected {
  public:
-  Expected(T value) : state_(std::move(value)) {}  // NOLINT: implicit by design
+  Expected(T value) : state_(std::move(value)) {}       // NOLINT: implicit by design
   Expected(Status error) : state_(std::move(error)) {}  // NOLINT: implicit by design
 
   bool has_value() const { return state_.index() == 0; }
@@ -82,8 +74,8 @@ class [[nodiscard]] Expected {
 }  // namespace evo
 
 // Returns from the enclosing function when a Status-valued expression fails.
-#define EVO_RETURN_IF_ERROR(expr)          \
-  do {                                     \
-    ::evo::Status evo_status_ = (expr);    \
+#define EVO_RETURN_IF_ERROR(expr)                 \
+  do {                                            \
+    ::evo::Status evo_status_ = (expr);           \
     if (!evo_status_.is_ok()) return evo_status_; \
   } while (0)

@@ -26,8 +26,8 @@ EVO_HD float clamp_gene(const EsConstants& c, float x) { return x < c.lower ? c.
 // Genes 4q .. 4q + 3 of initial individual i (generation 0); padding past L is 0.
 EVO_HD Quad init_quad(const EsConstants& c, int i, int q) {
   Quad out;
-  const Draw d = philox_draw(c.seed, 0, static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(q),
-                             Purpose::kInitUniform);
+  const Draw d =
+      philox_draw(c.seed, 0, static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(q), Purpose::kInitUniform);
   const float range = c.upper - c.lower;
   for (int t = 0; t < 4; ++t) {
     const int k = 4 * q + t;
@@ -36,8 +36,8 @@ EVO_HD Quad init_quad(const EsConstants& c, int i, int q) {
       if (c.init == InitDistribution::kUniform) {
         x = c.lower + unit_float(d.w[t]) * range;
       } else {
-        const float z = normal_draw(c.seed, 0, static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(k),
-                                    Purpose::kInitNormal);
+        const float z =
+            normal_draw(c.seed, 0, static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(k), Purpose::kInitNormal);
         x = c.init_mean + c.init_sigma * z;
       }
       x = clamp_gene(c, x);
@@ -58,8 +58,8 @@ EVO_HD_COLD float mutation_deviate(const EsConstants& c, std::uint32_t g, int j,
 // Which genes of quad q of offspring j mutate in generation g: bit t for gene 4q + t
 // (each fires with the mutation rate; padding past L never does).
 EVO_HD unsigned mutation_mask(const EsConstants& c, std::uint32_t g, int j, int q) {
-  const Draw gate = philox_draw(c.seed, g, static_cast<std::uint32_t>(j), static_cast<std::uint32_t>(q),
-                                Purpose::kMutateGate);
+  const Draw gate =
+      philox_draw(c.seed, g, static_cast<std::uint32_t>(j), static_cast<std::uint32_t>(q), Purpose::kMutateGate);
   unsigned mask = 0;
   for (int t = 0; t < 4; ++t) {
     if (4 * q + t < c.length && gate.w[t] < c.mutation_threshold) mask |= 1u << t;

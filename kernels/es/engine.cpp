@@ -25,7 +25,8 @@ std::uint64_t state_bytes(const EsConstants& c) {
   const PopulationSizes s = population_sizes(c);
   return s.genes * sizeof(float) + s.parents * 2 * (sizeof(std::int32_t) + sizeof(float)) +
          s.plan * 3 * sizeof(std::int32_t) + s.offspring * (sizeof(std::int32_t) + sizeof(float)) +
-         s.pool * (2 * sizeof(std::uint32_t) + 2 * sizeof(std::int32_t) + sizeof(std::uint64_t) + sizeof(std::int32_t)) +
+         s.pool *
+             (2 * sizeof(std::uint32_t) + 2 * sizeof(std::int32_t) + sizeof(std::uint64_t) + sizeof(std::int32_t)) +
          s.slots * sizeof(std::int32_t) + sizeof(Champion) + sizeof(GenerationStats);
 }
 
@@ -35,14 +36,16 @@ Snapshot make_snapshot(const EsConstants& c, std::int64_t generation, const Popu
   const auto row = [&](int slot) { return host.genes + static_cast<std::size_t>(slot) * c.row_stride; };
   s.parent_slot.assign(host.parent_slot, host.parent_slot + c.mu);
   s.parent_fitness.assign(host.parent_fitness, host.parent_fitness + c.mu);
-  for (int i = 0; i < c.mu; ++i) s.parent_genes.insert(s.parent_genes.end(), row(host.parent_slot[i]), row(host.parent_slot[i]) + c.length);
+  for (int i = 0; i < c.mu; ++i)
+    s.parent_genes.insert(s.parent_genes.end(), row(host.parent_slot[i]), row(host.parent_slot[i]) + c.length);
   s.plan_a.assign(host.plan_a, host.plan_a + c.lambda);
   s.plan_b.assign(host.plan_b, host.plan_b + c.lambda);
   s.plan_cut.assign(host.plan_cut, host.plan_cut + c.lambda);
   s.offspring_slot.assign(host.offspring_slot, host.offspring_slot + c.lambda);
   s.offspring_fitness.assign(host.offspring_fitness, host.offspring_fitness + c.lambda);
   for (int j = 0; j < c.lambda; ++j) {
-    s.offspring_genes.insert(s.offspring_genes.end(), row(host.offspring_slot[j]), row(host.offspring_slot[j]) + c.length);
+    s.offspring_genes.insert(s.offspring_genes.end(), row(host.offspring_slot[j]),
+                             row(host.offspring_slot[j]) + c.length);
   }
   s.champion = *host.champion;
   if (s.champion.slot >= 0) s.champion_genes.assign(row(s.champion.slot), row(s.champion.slot) + c.length);
@@ -123,9 +126,12 @@ Expected<std::unique_ptr<Engine>> make_cpu_engine(const JobModel& m) {
 
 Expected<std::unique_ptr<Engine>> make_engine(const JobModel& m, const LaunchShape& shape) {
   switch (m.backend) {
-    case Backend::kCpu: return make_cpu_engine(m);
-    case Backend::kCuda: return make_cuda_engine(m, shape);
-    case Backend::kAuto: return cuda_device_available() ? make_cuda_engine(m, shape) : make_cpu_engine(m);
+    case Backend::kCpu:
+      return make_cpu_engine(m);
+    case Backend::kCuda:
+      return make_cuda_engine(m, shape);
+    case Backend::kAuto:
+      return cuda_device_available() ? make_cuda_engine(m, shape) : make_cpu_engine(m);
   }
   return invalid_argument("backend is not one of auto, cpu, cuda");
 }

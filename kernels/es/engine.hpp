@@ -22,21 +22,21 @@ namespace evo::es {
 // Launch shapes of the CUDA kernels; 0 means "time the candidates once and keep the
 // fastest" (the paper's section 3.4.1). Results never depend on these.
 struct LaunchShape {
-  int breed_block = 0;      // threads per block of init and breeding
-  int evaluate_warps = 0;   // warps per block of the analytic evaluation
+  int breed_block = 0;     // threads per block of init and breeding
+  int evaluate_warps = 0;  // warps per block of the analytic evaluation
 };
 
 // The full state of a population in logical order, copied to the host (tests, checkpoints).
 struct Snapshot {
   std::int64_t generation = 0;
-  std::vector<std::int32_t> parent_slot;  // [mu]
-  std::vector<float> parent_fitness;      // [mu]
-  std::vector<float> parent_genes;        // [mu x L], parent i's genome at i * L
+  std::vector<std::int32_t> parent_slot;                               // [mu]
+  std::vector<float> parent_fitness;                                   // [mu]
+  std::vector<float> parent_genes;                                     // [mu x L], parent i's genome at i * L
   std::vector<std::int32_t> plan_a, plan_b, plan_cut, offspring_slot;  // [lambda] next breeding
-  std::vector<float> offspring_fitness;   // [lambda] last evaluated offspring
-  std::vector<float> offspring_genes;     // [lambda x L] rows offspring_slot, as they are now
+  std::vector<float> offspring_fitness;                                // [lambda] last evaluated offspring
+  std::vector<float> offspring_genes;  // [lambda x L] rows offspring_slot, as they are now
   Champion champion{};
-  std::vector<float> champion_genes;      // [L], empty before a finite fitness
+  std::vector<float> champion_genes;  // [L], empty before a finite fitness
   GenerationStats stats{};
 };
 

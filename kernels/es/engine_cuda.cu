@@ -125,7 +125,8 @@ class CudaEngine final : public Engine {
   LaunchShape launch_shape() const override { return shape_; }
 
   Expected<GenerationStats> start() override {
-    EVO_RETURN_IF_ERROR(init_population_cuda(c_, view_, stream_, shape_.breed_block ? shape_.breed_block : kDefaultBreedBlock));
+    EVO_RETURN_IF_ERROR(
+        init_population_cuda(c_, view_, stream_, shape_.breed_block ? shape_.breed_block : kDefaultBreedBlock));
     EVO_RETURN_IF_ERROR(evaluate_rows(c_.mu));
     EVO_RETURN_IF_ERROR(replace_cuda(c_, view_, replace_args(c_, 0), replace_, stream_));
     generation_ = 0;
@@ -180,7 +181,8 @@ class CudaEngine final : public Engine {
       auto launch = [&](int warps) {
         return tasks::evaluate_analytic_cuda(m_.task, batch, view_.offspring_fitness, stream_, warps);
       };
-      EVO_RETURN_IF_ERROR(tune("evaluate warps", kEvaluateCandidates, kEvaluateCandidates[4], launch, shape_.evaluate_warps));
+      EVO_RETURN_IF_ERROR(
+          tune("evaluate warps", kEvaluateCandidates, kEvaluateCandidates[4], launch, shape_.evaluate_warps));
     }
     return tasks::evaluate_analytic_cuda(m_.task, batch, view_.offspring_fitness, stream_, shape_.evaluate_warps);
   }

@@ -40,23 +40,23 @@ EsConstants es_constants(const JobModel& m);
 
 // The best genome seen so far.
 struct Champion {
-  std::int32_t slot;         // row of the genome; -1 before the first finite fitness
-  float fitness;             // its fitness
-  std::int64_t generation;   // generation in which it was bred (0: the initial population)
+  std::int32_t slot;        // row of the genome; -1 before the first finite fitness
+  float fitness;            // its fitness
+  std::int64_t generation;  // generation in which it was bred (0: the initial population)
 };
 
 // Per-generation statistics of the parents after replacement: the few bytes that leave
 // the device each generation.
 struct GenerationStats {
-  std::int64_t generation;     // 0 for the initial population
-  std::int64_t evaluations;    // fitness evaluations so far, all generations
-  float max;                   // best finite parent fitness (NaN if none is finite)
-  float min;                   // worst finite parent fitness
-  double mean;                 // mean of the finite parent fitnesses
-  double std;                  // their population standard deviation
-  std::int32_t finite;         // parents with a finite fitness
-  std::int32_t best_entry;     // pool entry of the best: < parents_in a parent, else an offspring
-  float best_ever;             // champion fitness
+  std::int64_t generation;   // 0 for the initial population
+  std::int64_t evaluations;  // fitness evaluations so far, all generations
+  float max;                 // best finite parent fitness (NaN if none is finite)
+  float min;                 // worst finite parent fitness
+  double mean;               // mean of the finite parent fitnesses
+  double std;                // their population standard deviation
+  std::int32_t finite;       // parents with a finite fitness
+  std::int32_t best_entry;   // pool entry of the best: < parents_in a parent, else an offspring
+  float best_ever;           // champion fitness
   std::int64_t best_ever_generation;
 };
 

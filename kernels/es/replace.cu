@@ -229,8 +229,10 @@ Status prepare_replace_cuda(const EsConstants& c, ReplaceCudaResources& r) {
   r.shared_wheel = wheel_bytes + sizeof(StepShared) <= static_cast<std::size_t>(optin);
   if (r.shared_wheel) {
     const int bytes = static_cast<int>(wheel_bytes);
-    EVO_CUDA_RETURN_IF_ERROR(cudaFuncSetAttribute(step_kernel<true>, cudaFuncAttributeMaxDynamicSharedMemorySize, bytes));
-    EVO_CUDA_RETURN_IF_ERROR(cudaFuncSetAttribute(step_kernel<false>, cudaFuncAttributeMaxDynamicSharedMemorySize, bytes));
+    EVO_CUDA_RETURN_IF_ERROR(
+        cudaFuncSetAttribute(step_kernel<true>, cudaFuncAttributeMaxDynamicSharedMemorySize, bytes));
+    EVO_CUDA_RETURN_IF_ERROR(
+        cudaFuncSetAttribute(step_kernel<false>, cudaFuncAttributeMaxDynamicSharedMemorySize, bytes));
   }
   return Status::ok();
 }

@@ -26,9 +26,9 @@ namespace evo::es {
 
 // The shape of one replacement.
 struct ReplaceArgs {
-  int parents_in;         // pool entries [0, parents_in) are the current parents
-  int offspring_in;       // entries [parents_in, parents_in + offspring_in) are offspring
-  int elites;             // survivors kept by rank before the roulette
+  int parents_in;    // pool entries [0, parents_in) are the current parents
+  int offspring_in;  // entries [parents_in, parents_in + offspring_in) are offspring
+  int elites;        // survivors kept by rank before the roulette
   std::uint32_t generation;
 };
 
@@ -40,9 +40,9 @@ void replace_ref(const EsConstants& c, PopulationView& v, const ReplaceArgs& a);
 
 // What the CUDA step needs besides the view, set up once per job.
 struct ReplaceCudaResources {
-  void* sort_scratch = nullptr;         // CUB radix-sort temporary storage
+  void* sort_scratch = nullptr;  // CUB radix-sort temporary storage
   std::uint64_t sort_scratch_bytes = 0;
-  bool shared_wheel = false;            // the roulette wheel fits in the block's shared memory
+  bool shared_wheel = false;  // the roulette wheel fits in the block's shared memory
 };
 
 // Bytes of sort scratch a job needs (allocate them, then call prepare_replace_cuda).

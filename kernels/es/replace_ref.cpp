@@ -28,10 +28,10 @@ void replace_ref(const EsConstants& c, PopulationView& v, const ReplaceArgs& a) 
     v.entries[e] = e;
   }
   std::copy(v.entries, v.entries + n, v.sorted_entries);
-  std::stable_sort(v.sorted_entries, v.sorted_entries + n,
-                   [&](int x, int y) { return v.keys[x] < v.keys[y]; });
+  std::stable_sort(v.sorted_entries, v.sorted_entries + n, [&](int x, int y) { return v.keys[x] < v.keys[y]; });
   for (int p = 0; p < n; ++p) v.sorted_keys[p] = v.keys[v.sorted_entries[p]];
-  const int n_finite = static_cast<int>(std::lower_bound(v.sorted_keys, v.sorted_keys + n, kNonFiniteKey) - v.sorted_keys);
+  const int n_finite =
+      static_cast<int>(std::lower_bound(v.sorted_keys, v.sorted_keys + n, kNonFiniteKey) - v.sorted_keys);
 
   // wheel over the pool
   const float f_best = fitness_of(v.sorted_entries[0]);
@@ -63,10 +63,11 @@ void replace_ref(const EsConstants& c, PopulationView& v, const ReplaceArgs& a) 
   if (n_finite > 0 && improves_champion(*v.champion, f_best)) {
     *v.champion = {slot_of(v.sorted_entries[0]), f_best, static_cast<std::int64_t>(a.generation)};
   }
-  const int parents_finite = static_cast<int>(
-      std::find_if(v.parent_fitness, v.parent_fitness + c.mu, [](float f) { return !is_finite(f); }) - v.parent_fitness);
-  const double mean = lane_sum_host(parents_finite, [&](int i) { return static_cast<double>(v.parent_fitness[i]); }) /
-                      parents_finite;
+  const int parents_finite =
+      static_cast<int>(std::find_if(v.parent_fitness, v.parent_fitness + c.mu, [](float f) { return !is_finite(f); }) -
+                       v.parent_fitness);
+  const double mean =
+      lane_sum_host(parents_finite, [&](int i) { return static_cast<double>(v.parent_fitness[i]); }) / parents_finite;
   const double sq = lane_sum_host(parents_finite, [&](int i) {
     const double d = static_cast<double>(v.parent_fitness[i]) - mean;
     return d * d;

@@ -31,8 +31,7 @@ EVO_HD std::uint32_t descending_key(float f) {
 // The roulette weight of the entry at sorted position p (0 = best) with fitness f, among
 // n_finite finite entries whose best and worst are f_best and f_worst. Non-finite
 // entries weigh 0; if no entry is finite, every entry weighs 1.
-EVO_HD std::uint32_t shaped_weight(Shaping shaping, float f, int p, int n_finite, float f_best,
-                                   float f_worst) {
+EVO_HD std::uint32_t shaped_weight(Shaping shaping, float f, int p, int n_finite, float f_best, float f_worst) {
   if (n_finite == 0) return 1;
   if (p >= n_finite) return 0;
   if (shaping == Shaping::kRank) return static_cast<std::uint32_t>(n_finite - p);
@@ -78,8 +77,7 @@ EVO_HD PairPlan plan_pair(const EsConstants& c, std::uint32_t g, int p, const st
   plan.first = roulette_pick(prefix, c.mu, uniform_below(s.w[0], s.w[1], total));
   plan.second = roulette_pick(prefix, c.mu, uniform_below(s.w[2], s.w[3], total));
   const bool cross = c.length > 1 && x.w[0] < c.crossover_threshold;
-  plan.cut = cross ? 1 + static_cast<int>(uniform_below(x.w[1], static_cast<std::uint32_t>(c.length - 1)))
-                   : c.length;
+  plan.cut = cross ? 1 + static_cast<int>(uniform_below(x.w[1], static_cast<std::uint32_t>(c.length - 1))) : c.length;
   return plan;
 }
 

@@ -16,9 +16,8 @@ EVO_HD Champion no_champion() { return {-1, float_nan(), -1}; }
 
 // The statistics of the new parents (best first, the `finite` finite ones leading);
 // mean is their mean and sq the sum of squared deviations from it, both in lane_sum order.
-EVO_HD GenerationStats make_stats(const ReplaceArgs& a, const GenerationStats& previous,
-                                  const float* parent_fitness, int finite, double mean, double sq,
-                                  int best_entry, const Champion& champ) {
+EVO_HD GenerationStats make_stats(const ReplaceArgs& a, const GenerationStats& previous, const float* parent_fitness,
+                                  int finite, double mean, double sq, int best_entry, const Champion& champ) {
   GenerationStats s{};
   s.generation = a.generation;
   s.evaluations = (a.generation == 0 ? 0 : previous.evaluations) + a.offspring_in;

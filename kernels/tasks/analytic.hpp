@@ -11,10 +11,10 @@ namespace evo::tasks {
 
 // Where the genomes to evaluate are: rows[i] is the row of genome i in `genes`.
 struct GenomeBatch {
-  const float* genes;         // rows x row_stride
-  int row_stride;             // floats between rows
-  int length;                 // genes per genome
-  const std::int32_t* rows;   // [count]
+  const float* genes;        // rows x row_stride
+  int row_stride;            // floats between rows
+  int length;                // genes per genome
+  const std::int32_t* rows;  // [count]
   int count;
 };
 

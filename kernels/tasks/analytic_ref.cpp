@@ -13,9 +13,8 @@ void evaluate_analytic_ref(AnalyticFunction f, const GenomeBatch& batch, float* 
       const bool has_next = k + 1 < n;
       return analytic_term(f, x[k], has_next ? x[k + 1] : 0.0f, has_next);
     });
-    const double second = f == AnalyticFunction::kAckley
-                              ? lane_sum_host(n, [&](int k) { return analytic_second_term(f, x[k]); })
-                              : 0.0;
+    const double second =
+        f == AnalyticFunction::kAckley ? lane_sum_host(n, [&](int k) { return analytic_second_term(f, x[k]); }) : 0.0;
     fitness[i] = analytic_fitness(f, sum, second, n);
   });
 }

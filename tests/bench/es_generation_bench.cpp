@@ -84,7 +84,8 @@ double time_generation(evo::es::Engine& e, int reps) {
   return t[t.size() / 2];
 }
 
-std::unique_ptr<evo::es::Engine> started(const Size& s, evo::Backend backend, float mutation_rate, std::string* refusal) {
+std::unique_ptr<evo::es::Engine> started(const Size& s, evo::Backend backend, float mutation_rate,
+                                         std::string* refusal) {
   evo::JobSpec spec;
   spec.task = "sphere";
   spec.dimensions = s.length;
@@ -104,8 +105,9 @@ std::unique_ptr<evo::es::Engine> started(const Size& s, evo::Backend backend, fl
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string sizes_text = "100x512,100x1024,100x65536,100x1048576,1000x512,1000x1024,1000x65536,1000x1048576,"
-                           "10000x512,10000x1024,10000x65536,10000x1048576";
+  std::string sizes_text =
+      "100x512,100x1024,100x65536,100x1048576,1000x512,1000x1024,1000x65536,1000x1048576,"
+      "10000x512,10000x1024,10000x65536,10000x1048576";
   std::string json_path;
   double cpu_seconds = 2.0;
   float mutation_rate = 0.01f;
@@ -155,8 +157,8 @@ int main(int argc, char** argv) {
     // written once, plus about 48 bytes of fitness, keys, wheel and plan per pool entry
     const double bytes = 8.0 * s.mu * static_cast<double>(s.length) + 48.0 * 2 * s.mu;
     const double bw = bytes / gpu_s;
-    std::printf("%7d %9d | %10.1f %10.1f %8.0fx | %9.0f %6.0f%% | block %d\n", s.mu, s.length, gpu_s * 1e6,
-                cpu_s * 1e6, cpu_s / gpu_s, bw / 1e9, 100.0 * bw / copy_bw, shape.breed_block);
+    std::printf("%7d %9d | %10.1f %10.1f %8.0fx | %9.0f %6.0f%% | block %d\n", s.mu, s.length, gpu_s * 1e6, cpu_s * 1e6,
+                cpu_s / gpu_s, bw / 1e9, 100.0 * bw / copy_bw, shape.breed_block);
     std::fflush(stdout);
     char row[256];
     std::snprintf(row, sizeof row,

@@ -22,8 +22,8 @@ __global__ void gather_rows(const float* parents, float* children, const int* a,
   }
 }
 
-__global__ void gather_genes(const float* parents, float* children, const int* a, const int* b, const int* cut,
-                             int n, int length) {
+__global__ void gather_genes(const float* parents, float* children, const int* a, const int* b, const int* cut, int n,
+                             int length) {
   const int i = static_cast<int>(blockIdx.x * blockDim.x + threadIdx.x);
   if (i >= n) return;
   for (int k = static_cast<int>(blockIdx.y); k < length; k += static_cast<int>(gridDim.y)) {

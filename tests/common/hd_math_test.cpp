@@ -10,16 +10,6 @@ namespace {
 
 double rel_err(double got, double want) { return std::fabs(got - want) / std::fmax(std::fabs(want), 1e-300); }
 
-TEST(HdMath, LogMatchesLibmAcrossMagnitudes) {
-  for (double x = 1e-300; x < 1e300; x *= 1.37) EXPECT_LT(rel_err(hd_log(x), std::log(x)), 4e-16) << x;
-  for (double x = 0.001; x < 4.0; x += 0.0007) {
-    EXPECT_LT(std::fabs(hd_log(x) - std::log(x)), 4e-16 * std::fmax(1.0, std::fabs(std::log(x)))) << x;
-  }
-  EXPECT_EQ(hd_log(1.0), 0.0);
-  EXPECT_TRUE(std::isinf(hd_log(0.0)) && hd_log(0.0) < 0);
-  EXPECT_TRUE(std::isnan(hd_log(-1.0)));
-}
-
 TEST(HdMath, FloatLogMatchesLibmOnTheUnitInterval) {
   for (float x = 1e-30f; x <= 1.0f; x *= 1.0007f) {
     const float want = std::log(x);
@@ -37,7 +27,7 @@ TEST(HdMath, ExpMatchesLibm) {
 
 TEST(HdMath, CosTwoPiMatchesLibmAndIsExactlyPeriodic) {
   for (int i = -50000; i < 50000; i += 7) {
-    const double x = i * 0x1p-10;  // dyadic, so x + 1024 is exact
+    const double x = i * 0x1p-10;                                            // dyadic, so x + 1024 is exact
     EXPECT_LT(std::fabs(hd_cos_2pi(x) - std::cos(kTwoPi * x)), 2e-13) << x;  // libm's own 2*pi*x rounding dominates
     EXPECT_EQ(hd_cos_2pi(x), hd_cos_2pi(x + 1024.0)) << x;
   }

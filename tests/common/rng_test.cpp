@@ -22,8 +22,8 @@ TEST(Rng, PhiloxMatchesRandom123KnownAnswer) {
 
 TEST(Rng, DrawsDependOnEveryCounterWordAndTheSeed) {
   const Draw base = philox_draw(7, 1, 2, 3, Purpose::kSelect);
-  const Draw others[] = {philox_draw(8, 1, 2, 3, Purpose::kSelect), philox_draw(7, 2, 2, 3, Purpose::kSelect),
-                         philox_draw(7, 1, 3, 3, Purpose::kSelect), philox_draw(7, 1, 2, 4, Purpose::kSelect),
+  const Draw others[] = {philox_draw(8, 1, 2, 3, Purpose::kSelect),    philox_draw(7, 2, 2, 3, Purpose::kSelect),
+                         philox_draw(7, 1, 3, 3, Purpose::kSelect),    philox_draw(7, 1, 2, 4, Purpose::kSelect),
                          philox_draw(7, 1, 2, 3, Purpose::kCrossover), philox_draw(7, 1, 2, 3, Purpose::kSelect, 1)};
   for (const Draw& d : others) EXPECT_NE(base.w[0], d.w[0]);
 }
@@ -57,7 +57,7 @@ TEST(Rng, NormalDrawHasTheMomentsOfAStandardNormal) {
   EXPECT_NEAR(sum / n, 0.0, 4.5 / std::sqrt(n));            // sd of the mean: 1 / sqrt(n)
   EXPECT_NEAR(sq / n, 1.0, 4.5 * std::sqrt(2.0 / n));       // sd of the variance: sqrt(2 / n)
   EXPECT_NEAR(fourth / n, 3.0, 4.5 * std::sqrt(96.0 / n));  // sd of the 4th moment: sqrt(96 / n)
-  const double p2 = 0.04550026;                              // P(|Z| > 2)
+  const double p2 = 0.04550026;                             // P(|Z| > 2)
   EXPECT_NEAR(beyond_2, n * p2, testing::binomial_band(n, p2));
 }
 

@@ -74,13 +74,18 @@ std::vector<Case> cases() {
   return v;
 }
 
+// CPU and CUDA engines for one spec, both through generation 0 (null on failure).
+std::pair<std::unique_ptr<Engine>, std::unique_ptr<Engine>> started_on_both(const JobSpec& spec) {
+  auto cpu = engine_or_die(spec, Backend::kCpu);
+  auto gpu = engine_or_die(spec, Backend::kCuda);
+  if (!cpu || !gpu || !cpu->start() || !gpu->start()) return {};
+  return {std::move(cpu), std::move(gpu)};
+}
+
 TEST_F(CudaEngine, EveryPhaseIsBitIdenticalToTheCpuReference) {
   for (const Case& c : cases()) {
-    auto cpu = engine_or_die(c.spec, Backend::kCpu);
-    auto gpu = engine_or_die(c.spec, Backend::kCuda);
+    auto [cpu, gpu] = started_on_both(c.spec);
     ASSERT_TRUE(cpu && gpu);
-    ASSERT_TRUE(cpu->start());
-    ASSERT_TRUE(gpu->start());
     expect_same_snapshot(*cpu->snapshot(), *gpu->snapshot(), std::string(c.name) + " after init");
     for (int g = 1; g <= 3; ++g) {
       const std::string at = std::string(c.name) + " generation " + std::to_string(g);
@@ -99,11 +104,8 @@ TEST_F(CudaEngine, EveryPhaseIsBitIdenticalToTheCpuReference) {
 
 TEST_F(CudaEngine, HundredGenerationsAreBitIdenticalToTheCpuReference) {
   for (const Case& c : cases()) {
-    auto cpu = engine_or_die(c.spec, Backend::kCpu);
-    auto gpu = engine_or_die(c.spec, Backend::kCuda);
+    auto [cpu, gpu] = started_on_both(c.spec);
     ASSERT_TRUE(cpu && gpu);
-    ASSERT_TRUE(cpu->start());
-    ASSERT_TRUE(gpu->start());
     for (int g = 1; g <= 100; ++g) {
       const auto a = cpu->step();
       const auto b = gpu->step();
@@ -128,8 +130,9 @@ TEST_F(CudaEngine, LaunchShapesDoNotChangeResults) {
     auto e = engine_or_die(spec, Backend::kCuda, shape);
     ASSERT_TRUE(e->start());
     for (int g = 0; g < 20; ++g) ASSERT_TRUE(e->step());
-    expect_same_snapshot(*tuned->snapshot(), *e->snapshot(),
-                         "block " + std::to_string(shape.breed_block) + " warps " + std::to_string(shape.evaluate_warps));
+    expect_same_snapshot(
+        *tuned->snapshot(), *e->snapshot(),
+        "block " + std::to_string(shape.breed_block) + " warps " + std::to_string(shape.evaluate_warps));
   }
 }
 

@@ -80,7 +80,8 @@ TEST_P(Roulette, PicksInProportionToShapedFitness) {
   constexpr int kDraws = 300000;
   std::vector<double> seen(f.size(), 0.0);
   for (int d = 0; d < kDraws; ++d) {
-    const int p = roulette_pick(w.prefix.data(), static_cast<int>(f.size()), replacement_draw(c, 9, d, w.prefix.back()));
+    const int p =
+        roulette_pick(w.prefix.data(), static_cast<int>(f.size()), replacement_draw(c, 9, d, w.prefix.back()));
     seen[static_cast<std::size_t>(w.order[p])] += 1.0;
   }
   const std::vector<double> prob = expected_probabilities(GetParam(), f);

@@ -22,11 +22,11 @@ long first_difference(const std::vector<T>& a, const std::vector<T>& b) {
   return -1;
 }
 
-#define EVO_EXPECT_SAME_BITS(field)                                                              \
-  do {                                                                                           \
-    const long at = first_difference(a.field, b.field);                                          \
-    EXPECT_EQ(at, -1) << what << ": " #field " differs at " << at << " (sizes " << a.field.size() \
-                      << ", " << b.field.size() << ")";                                          \
+#define EVO_EXPECT_SAME_BITS(field)                                                                       \
+  do {                                                                                                    \
+    const long at = first_difference(a.field, b.field);                                                   \
+    EXPECT_EQ(at, -1) << what << ": " #field " differs at " << at << " (sizes " << a.field.size() << ", " \
+                      << b.field.size() << ")";                                                           \
   } while (0)
 
 // Whether two values have the same bits (NaN equal to the same NaN).
@@ -42,8 +42,8 @@ inline void expect_same_stats(const es::GenerationStats& a, const es::Generation
               same_bits(a.max, b.max) && same_bits(a.min, b.min) && same_bits(a.mean, b.mean) &&
               same_bits(a.std, b.std) && same_bits(a.finite, b.finite) && same_bits(a.best_entry, b.best_entry) &&
               same_bits(a.best_ever, b.best_ever) && same_bits(a.best_ever_generation, b.best_ever_generation))
-      << what << ": stats differ (generation " << a.generation << " vs " << b.generation << ", max " << a.max
-      << " vs " << b.max << ", mean " << a.mean << " vs " << b.mean << ", std " << a.std << " vs " << b.std << ")";
+      << what << ": stats differ (generation " << a.generation << " vs " << b.generation << ", max " << a.max << " vs "
+      << b.max << ", mean " << a.mean << " vs " << b.mean << ", std " << a.std << " vs " << b.std << ")";
 }
 
 // Expects every field of two snapshots to have the same bits.
