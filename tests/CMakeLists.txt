@@ -19,6 +19,9 @@ evo_add_test(kernels_test
   kernels/convergence_test.cpp
   kernels/engine_test.cpp
   kernels/operators_test.cpp)
+evo_add_test(server_test server/evo_run_test.cpp)
+target_compile_definitions(server_test PRIVATE EVO_RUN_PATH="$<TARGET_FILE:evo-run>")
+add_dependencies(server_test evo-run)
 if(EVO_HAVE_CUDA)
   evo_add_test(kernels_cuda_test kernels/engine_cuda_test.cpp)
 endif()
