@@ -1,5 +1,7 @@
-# The ES operators: each CUDA kernel beside its CPU reference, and the engines that run them.
+# The ES operators and the controllers: each CUDA kernel beside its CPU reference, and the
+# engines that run them.
 add_library(evo_kernels STATIC
+  control/elman_ref.cpp
   es/breed_ref.cpp
   es/engine.cpp
   es/host_state.cpp
@@ -10,6 +12,7 @@ target_include_directories(evo_kernels PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(evo_kernels PUBLIC evo_common)
 if(EVO_HAVE_CUDA)
   target_sources(evo_kernels PRIVATE
+    control/elman.cu
     es/breed.cu
     es/engine_cuda.cu
     es/replace.cu

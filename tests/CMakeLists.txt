@@ -13,17 +13,21 @@ evo_add_test(common_test
   common/champion_test.cpp
   common/hd_math_test.cpp
   common/job_spec_test.cpp
-  common/rng_test.cpp)
+  common/rng_test.cpp
+  common/robot_test.cpp)
+target_compile_definitions(common_test PRIVATE EVO_ROBOTS_DIR="${PROJECT_SOURCE_DIR}/server/robots")
 evo_add_test(kernels_test
   kernels/analytic_test.cpp
   kernels/convergence_test.cpp
+  kernels/elman_test.cpp
   kernels/engine_test.cpp
   kernels/operators_test.cpp)
 evo_add_test(server_test server/evo_run_test.cpp)
 target_compile_definitions(server_test PRIVATE EVO_RUN_PATH="$<TARGET_FILE:evo-run>")
 add_dependencies(server_test evo-run)
 if(EVO_HAVE_CUDA)
-  evo_add_test(kernels_cuda_test kernels/engine_cuda_test.cpp)
+  evo_add_test(kernels_cuda_test kernels/elman_cuda_test.cpp kernels/engine_cuda_test.cpp)
+  target_link_libraries(kernels_cuda_test PRIVATE CUDA::cudart_static)
 endif()
 
 add_subdirectory(bench)

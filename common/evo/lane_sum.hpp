@@ -33,6 +33,8 @@ template <class Term>
 __device__ double lane_sum_warp(int n, Term term) {
   const int l = static_cast<int>(threadIdx.x) % kSumLanes;
   double acc = 0.0;
+  // unrolled so that several terms' loads are in flight; the additions stay in order
+#pragma unroll 8
   for (int k = l; k < n; k += kSumLanes) acc = acc + term(k);
   for (int offset = kSumLanes / 2; offset > 0; offset /= 2) {
     acc = acc + __shfl_down_sync(0xFFFFFFFFu, acc, offset);

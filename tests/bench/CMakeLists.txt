@@ -2,6 +2,8 @@
 if(EVO_HAVE_CUDA)
   add_executable(es_generation_bench es_generation_bench.cpp)
   target_link_libraries(es_generation_bench PRIVATE evo_kernels CUDA::cudart_static)
+  add_executable(elman_bench elman_bench.cpp)
+  target_link_libraries(elman_bench PRIVATE evo_kernels CUDA::cudart_static)
   add_executable(layout_bench layout_bench.cu)
   target_link_libraries(layout_bench PRIVATE evo_common)
 endif()

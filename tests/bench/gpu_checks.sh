@@ -15,6 +15,7 @@ for t in kernels_cuda_test common_test kernels_test; do
   echo "$t: $(grep -E '^\[  (PASSED|FAILED|SKIPPED)' "$out/$t.log" | tr '\n' ' ')"
 done
 "$pack/bin/layout_bench" 2>&1 | tee "$out/layout.txt"
+"$pack/bin/elman_bench" 2>&1 | tee "$out/elman.txt"
 "$pack/bin/es_generation_bench" --json "$out/bench.json" 2>&1 | grep -v '\[info\]' | tee "$out/bench.txt"
 # the cost of mutation: the same generation with no gene mutated
 "$pack/bin/es_generation_bench" --no-cpu --mutation-rate 0 --sizes 1000x65536,1000x1048576,10000x65536 2>&1 |

@@ -1,0 +1,31 @@
+// One control step of the Elman controllers of a batch of robots.
+#pragma once
+
+#include <cstdint>
+
+#include "evo/elman.hpp"
+#include "evo/status.hpp"
+#include "gpu/stream.hpp"
+
+namespace evo::control {
+
+// A batch of robots; all arrays on the host (reference) or the device (CUDA).
+struct ElmanBatch {
+  ElmanShape shape;
+  const float* genes;        // genome rows (layout in evo/elman.hpp)
+  std::int64_t row_stride;   // floats between genome rows
+  const std::int32_t* rows;  // [count] genome row of robot r
+  int count;                 // robots
+  const float* sensors;      // [count x S] this step's inputs
+  float* context;            // [count x H] previous hidden state in, this step's out
+  float* actions;            // [count x A] outputs in [-1, 1]
+};
+
+// Runs one step for every robot on the host, over `threads` threads.
+void elman_step_ref(const ElmanBatch& b, int threads);
+
+// The same on the device: one block per robot, warps_per_block warps, each warp one
+// neuron at a time. Shared memory holds a robot's inputs: (S + H + 1) floats.
+Status elman_step_cuda(const ElmanBatch& b, gpu::Stream stream, int warps_per_block);
+
+}  // namespace evo::control
