@@ -7,6 +7,7 @@ packages=(
   build-essential cmake ninja-build pkg-config git
   libspdlog-dev libfmt-dev      # logging
   librandom123-dev              # Philox counter-based RNG, shared by g++ and nvcc code
+  libode-dev                    # rigid-body physics of the robots
   libcli11-dev                  # command lines
   nlohmann-json3-dev            # job spec files
   libgtest-dev libgmock-dev     # unit tests
