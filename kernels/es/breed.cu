@@ -68,7 +68,7 @@ __device__ void warp_deviates(const EsConstants& c, std::uint32_t g, int j, int 
     if (e < total) {
       for (int r = 0; r < rank; ++r) m &= m - 1;
       const int bit = __ffs(static_cast<int>(m)) - 1;
-      const int q = q0 + (bit / 4) * step;
+      const int q = q0 + (owner - lane) + (bit / 4) * step;  // the owner's quad, not ours
       deviates[(warp_first + owner) * kGenesPerThread + bit] = mutation_deviate(c, g, j, 4 * q + bit % 4);
     }
   }
