@@ -13,44 +13,14 @@
 #include <vector>
 
 #include "control/elman.hpp"
-
-namespace {
-
-void check(cudaError_t err, const char* what) {
-  if (err != cudaSuccess) {
-    std::fprintf(stderr, "%s: %s\n", what, cudaGetErrorString(err));
-    std::exit(1);
-  }
-}
-
-double copy_bandwidth() {
-  constexpr std::size_t kBytes = std::size_t{1} << 30;
-  void *a = nullptr, *b = nullptr;
-  check(cudaMalloc(&a, kBytes), "cudaMalloc");
-  check(cudaMalloc(&b, kBytes), "cudaMalloc");
-  check(cudaMemcpy(b, a, kBytes, cudaMemcpyDeviceToDevice), "copy");
-  cudaEvent_t start, stop;
-  cudaEventCreate(&start);
-  cudaEventCreate(&stop);
-  cudaEventRecord(start);
-  for (int r = 0; r < 10; ++r) cudaMemcpyAsync(b, a, kBytes, cudaMemcpyDeviceToDevice);
-  cudaEventRecord(stop);
-  cudaEventSynchronize(stop);
-  float ms = 0.0f;
-  cudaEventElapsedTime(&ms, start, stop);
-  cudaFree(a);
-  cudaFree(b);
-  return 2.0 * kBytes * 10 / (ms * 1e-3);
-}
-
-}  // namespace
+#include "cuda_bench.hpp"
 
 int main(int argc, char** argv) {
   std::string sizes = "100x1024,1000x64,10000x32,100x4096";
   if (argc == 3 && std::string(argv[1]) == "--sizes") sizes = argv[2];
-  const double copy_bw = copy_bandwidth();
+  const double copy_bw = evo::bench::copy_bandwidth();
   cudaDeviceProp prop{};
-  check(cudaGetDeviceProperties(&prop, 0), "properties");
+  evo::bench::check(cudaGetDeviceProperties(&prop, 0), "properties");
   std::printf("device: %s; device-to-device copy %.0f GB/s (read + write)\n", prop.name, copy_bw / 1e9);
   std::printf("%7s %7s | %10s %9s %9s | %11s %8s\n", "robots", "hidden", "gpu_us", "GB/s", "of_copy", "cpu_us",
               "speedup");
@@ -71,11 +41,11 @@ int main(int argc, char** argv) {
     std::vector<float> y(static_cast<std::size_t>(robots) * shape.outputs);
     float *d_genes, *d_x, *d_context, *d_y;
     std::int32_t* d_rows;
-    check(cudaMalloc(&d_genes, genes.size() * sizeof(float)), "cudaMalloc genes");
-    check(cudaMalloc(&d_rows, rows.size() * sizeof(std::int32_t)), "cudaMalloc");
-    check(cudaMalloc(&d_x, x.size() * sizeof(float)), "cudaMalloc");
-    check(cudaMalloc(&d_context, context.size() * sizeof(float)), "cudaMalloc");
-    check(cudaMalloc(&d_y, y.size() * sizeof(float)), "cudaMalloc");
+    evo::bench::check(cudaMalloc(&d_genes, genes.size() * sizeof(float)), "cudaMalloc genes");
+    evo::bench::check(cudaMalloc(&d_rows, rows.size() * sizeof(std::int32_t)), "cudaMalloc");
+    evo::bench::check(cudaMalloc(&d_x, x.size() * sizeof(float)), "cudaMalloc");
+    evo::bench::check(cudaMalloc(&d_context, context.size() * sizeof(float)), "cudaMalloc");
+    evo::bench::check(cudaMalloc(&d_y, y.size() * sizeof(float)), "cudaMalloc");
     cudaMemcpy(d_genes, genes.data(), genes.size() * sizeof(float), cudaMemcpyHostToDevice);
     cudaMemcpy(d_rows, rows.data(), rows.size() * sizeof(std::int32_t), cudaMemcpyHostToDevice);
     cudaMemcpy(d_x, x.data(), x.size() * sizeof(float), cudaMemcpyHostToDevice);
@@ -92,7 +62,7 @@ int main(int argc, char** argv) {
       cudaEventRecord(start);
       for (int r = 0; r < 20; ++r) (void)evo::control::elman_step_cuda(batch, nullptr, warps);
       cudaEventRecord(stop);
-      check(cudaEventSynchronize(stop), "elman");
+      evo::bench::check(cudaEventSynchronize(stop), "elman");
       float ms = 0.0f;
       cudaEventElapsedTime(&ms, start, stop);
       if (ms / 20 < best_ms) best_ms = ms / 20, best_warps = warps;

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "cuda_bench.hpp"
 #include "es/engine.hpp"
 
 namespace {
@@ -36,37 +37,6 @@ std::vector<Size> parse_sizes(const std::string& text) {
     at = comma + 1;
   }
   return sizes;
-}
-
-void check(cudaError_t err, const char* what) {
-  if (err != cudaSuccess) {
-    std::fprintf(stderr, "%s: %s\n", what, cudaGetErrorString(err));
-    std::exit(1);
-  }
-}
-
-// Device-to-device copy bandwidth, counting bytes read plus bytes written.
-double copy_bandwidth() {
-  constexpr std::size_t kBytes = std::size_t{1} << 30;
-  void* a = nullptr;
-  void* b = nullptr;
-  check(cudaMalloc(&a, kBytes), "cudaMalloc");
-  check(cudaMalloc(&b, kBytes), "cudaMalloc");
-  check(cudaMemset(a, 1, kBytes), "cudaMemset");
-  cudaEvent_t start, stop;
-  cudaEventCreate(&start);
-  cudaEventCreate(&stop);
-  check(cudaMemcpy(b, a, kBytes, cudaMemcpyDeviceToDevice), "warm-up copy");
-  constexpr int kReps = 20;
-  cudaEventRecord(start);
-  for (int r = 0; r < kReps; ++r) cudaMemcpyAsync(b, a, kBytes, cudaMemcpyDeviceToDevice);
-  cudaEventRecord(stop);
-  check(cudaEventSynchronize(stop), "copy");
-  float ms = 0.0f;
-  cudaEventElapsedTime(&ms, start, stop);
-  cudaFree(a);
-  cudaFree(b);
-  return 2.0 * kBytes * kReps / (ms * 1e-3);
 }
 
 // Median seconds of one ask + tell (the stats come back to the host each time).
@@ -126,8 +96,8 @@ int main(int argc, char** argv) {
     ++i;
   }
   cudaDeviceProp prop{};
-  check(cudaGetDeviceProperties(&prop, 0), "cudaGetDeviceProperties");
-  const double copy_bw = copy_bandwidth();
+  evo::bench::check(cudaGetDeviceProperties(&prop, 0), "cudaGetDeviceProperties");
+  const double copy_bw = evo::bench::copy_bandwidth();
   std::printf("mutation rate %g\n", mutation_rate);
   std::printf("device: %s; measured device-to-device copy: %.0f GB/s (read + write)\n", prop.name, copy_bw / 1e9);
   std::printf("%7s %9s | %10s %10s %9s | %9s %7s | %s\n", "mu", "L", "gpu_us", "cpu_us", "speedup", "GB/s", "of_copy",
