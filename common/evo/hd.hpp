@@ -23,13 +23,6 @@ EVO_HD std::uint32_t bits_of(float x) {
   return u;
 }
 
-// the bits of a double.
-EVO_HD std::uint64_t bits_of(double x) {
-  std::uint64_t u;
-  memcpy(&u, &x, sizeof u);
-  return u;
-}
-
 // the double whose bits are u.
 EVO_HD double double_from_bits(std::uint64_t u) {
   double x;
