@@ -21,6 +21,11 @@ struct ElmanBatch {
   float* actions;            // [count x A] outputs in [-1, 1]
 };
 
+// Runs one step of one robot on the host: reads sensors [S] and context [H], writes
+// actions [A] and the new context; `hidden` [H] is caller-owned scratch.
+void elman_step_robot(const ElmanShape& shape, const float* genome, const float* sensors, float* context, float* hidden,
+                      float* actions);
+
 // Runs one step for every robot on the host, over `threads` threads.
 void elman_step_ref(const ElmanBatch& b, int threads);
 

@@ -1,4 +1,4 @@
-// CPU reference of the batched Elman step.
+// CPU reference of the Elman step, for one robot and for a batch.
 #include <vector>
 
 #include "control/elman.hpp"
@@ -6,27 +6,32 @@
 
 namespace evo::control {
 
+void elman_step_robot(const ElmanShape& s, const float* w, const float* sensors, float* context, float* hidden,
+                      float* actions) {
+  // inputs of a hidden neuron: sensors, then the context, then 1 for the bias
+  auto hidden_input = [&](int k) {
+    return k < s.inputs ? sensors[k] : (k < s.inputs + s.hidden ? context[k - s.inputs] : 1.0f);
+  };
+  for (int i = 0; i < s.hidden; ++i) {
+    hidden[i] =
+        hd_tanh(neuron_sum_host(w + static_cast<std::int64_t>(i) * s.hidden_row(), s.hidden_row(), hidden_input));
+  }
+  for (int o = 0; o < s.outputs; ++o) {
+    actions[o] = hd_tanh(neuron_sum_host(w + s.output_offset(o), s.output_row(),
+                                         [&](int k) { return k < s.hidden ? hidden[k] : 1.0f; }));
+  }
+  for (int i = 0; i < s.hidden; ++i) context[i] = hidden[i];
+}
+
 void elman_step_ref(const ElmanBatch& b, int threads) {
   const ElmanShape& s = b.shape;
   parallel_for(b.count, threads, [&](int r) {
-    const float* w = b.genes + static_cast<std::int64_t>(b.rows[r]) * b.row_stride;
-    const float* x = b.sensors + static_cast<std::int64_t>(r) * s.inputs;
-    float* context = b.context + static_cast<std::int64_t>(r) * s.hidden;
-    // inputs of a hidden neuron: sensors, then the context, then 1 for the bias
-    auto hidden_input = [&](int k) {
-      return k < s.inputs ? x[k] : (k < s.inputs + s.hidden ? context[k - s.inputs] : 1.0f);
-    };
-    std::vector<float> h(static_cast<std::size_t>(s.hidden));
-    for (int i = 0; i < s.hidden; ++i) {
-      h[static_cast<std::size_t>(i)] =
-          hd_tanh(neuron_sum_host(w + static_cast<std::int64_t>(i) * s.hidden_row(), s.hidden_row(), hidden_input));
-    }
-    float* y = b.actions + static_cast<std::int64_t>(r) * s.outputs;
-    for (int o = 0; o < s.outputs; ++o) {
-      y[o] = hd_tanh(neuron_sum_host(w + s.output_offset(o), s.output_row(),
-                                     [&](int k) { return k < s.hidden ? h[static_cast<std::size_t>(k)] : 1.0f; }));
-    }
-    for (int i = 0; i < s.hidden; ++i) context[i] = h[static_cast<std::size_t>(i)];
+    thread_local std::vector<float> hidden;
+    hidden.resize(static_cast<std::size_t>(s.hidden));
+    elman_step_robot(s, b.genes + static_cast<std::int64_t>(b.rows[r]) * b.row_stride,
+                     b.sensors + static_cast<std::int64_t>(r) * s.inputs,
+                     b.context + static_cast<std::int64_t>(r) * s.hidden, hidden.data(),
+                     b.actions + static_cast<std::int64_t>(r) * s.outputs);
   });
 }
 
