@@ -1,0 +1,79 @@
+// One walking episode: an Elman controller drives one robot in its RobotWorld (docs/PHYSICS.md).
+//
+//   auto r = run_walk_episode(world, shape, genome, WalkParams{.seconds = 10.0});
+//   r->fitness;  // metres walked along +x by the torso; NaN when the world blew up
+//
+// Every control_every physics steps the sensors are read, the controller runs one Elman step
+// (the same arithmetic, bit for bit, as control::elman_step_ref) and its outputs become the
+// actions; the episode ends at the time limit, when the robot falls or when the world blows up.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "evo/elman.hpp"
+#include "evo/robot.hpp"
+#include "evo/status.hpp"
+#include "sim/world.hpp"
+
+namespace evo::sim {
+
+// Limits of WalkParams, quoted in error messages.
+inline constexpr double kMaxEpisodeSeconds = 3600.0;  // simulated s of one episode
+inline constexpr int kMaxControlEvery = 1000;         // physics steps per control step
+
+// The settings of a walking episode.
+struct WalkParams {
+  double seconds = 10.0;              // simulated time limit, s; (0, kMaxEpisodeSeconds]
+  int control_every = 2;              // physics steps per controller step; [1, kMaxControlEvery]
+  double fall_height_fraction = 0.5;  // fallen when the torso is below this times its initial height; [0, 1)
+};
+
+// Checks every field against its limit; the error names the field, the value and the limit.
+Status validate(const WalkParams& params);
+
+// The outcome of one episode.
+struct EpisodeResult {
+  float fitness = 0.0f;    // distance as a float; NaN after a blow-up (ranks last in the ES)
+  double distance = 0.0;   // torso's displacement along +x since the start, m (at the end or the fall)
+  double seconds = 0.0;    // simulated time the episode lasted, s
+  bool fell = false;       // ended early: the torso dropped below the fall height
+  bool blew_up = false;    // ended early: the world stopped being finite()
+  std::int64_t steps = 0;  // physics steps taken
+};
+
+// A velocity kick given to one body right after a given physics step (push tests; a NaN kick
+// poisons the world, which is how the blow-up path is tested).
+struct Perturbation {
+  std::int64_t after_step = 0;  // the kick lands once step_count() reaches this
+  int body = 0;                 // model body index
+  Vec3 linear;                  // new linear velocity, m/s, world frame
+  Vec3 angular;                 // new angular velocity, rad/s, world frame
+};
+
+// The per-episode buffers (sensors, actions, Elman context and hidden state); reused across episodes
+// so that a worker allocates nothing per episode or per step once they are sized.
+struct EpisodeScratch {
+  std::vector<float> sensors;  // [S]
+  std::vector<float> actions;  // [A]
+  std::vector<float> context;  // [H] previous hidden state
+  std::vector<float> hidden;   // [H] this step's hidden state
+
+  // Sizes the buffers for `net` (allocates only when they grow).
+  void resize(const ElmanShape& net);
+};
+
+// Checks that `net` fits the robot: inputs = sensor_count(), outputs = actuator_count(), hidden >= 0.
+Status check_controller(const RobotModel& model, const ElmanShape& net);
+
+// Runs one episode from the world's initial pose with a zeroed context; `genome` holds
+// net.genome_length() floats; refuses a net that does not fit the robot and bad params.
+Expected<EpisodeResult> run_walk_episode(RobotWorld& world, const ElmanShape& net, const float* genome,
+                                         const WalkParams& p);
+
+// The same with caller-owned buffers and an optional kick (nullptr for none).
+Expected<EpisodeResult> run_walk_episode(RobotWorld& world, const ElmanShape& net, const float* genome,
+                                         const WalkParams& p, EpisodeScratch& scratch,
+                                         const Perturbation* kick = nullptr);
+
+}  // namespace evo::sim
