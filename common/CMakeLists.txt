@@ -7,4 +7,12 @@ add_library(evo_common STATIC
   evo/robot.cpp
   evo/status.cpp)
 target_include_directories(evo_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
+# the shipped robot files, compiled in so that binaries know them by name
+file(READ ${PROJECT_SOURCE_DIR}/server/robots/humanoid.robot EVO_ROBOT_HUMANOID)
+file(READ ${PROJECT_SOURCE_DIR}/server/robots/quadruped.robot EVO_ROBOT_QUADRUPED)
+configure_file(evo/builtin_robots.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/builtin_robots.cpp @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
+  ${PROJECT_SOURCE_DIR}/server/robots/humanoid.robot ${PROJECT_SOURCE_DIR}/server/robots/quadruped.robot)
+target_sources(evo_common PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/builtin_robots.cpp)
 target_link_libraries(evo_common PUBLIC Random123 Threads::Threads PRIVATE nlohmann_json::nlohmann_json spdlog::spdlog)

@@ -24,8 +24,14 @@ json to_json(const JobSpec& s) {
              {"crossover_rate", s.es.crossover_rate}, {"mutation_rate", s.es.mutation_rate},
              {"mutation_sigma", s.es.mutation_sigma}, {"elite_fraction", s.es.elite_fraction},
              {"shaping", shaping_name(s.es.shaping)}};
+  json walk = {{"robot", s.walk.robot},
+               {"hidden", s.walk.hidden},
+               {"seconds", s.walk.seconds},
+               {"control_every", s.walk.control_every},
+               {"fall_height_fraction", s.walk.fall_height_fraction}};
   json j = {{"task", s.task},
             {"dimensions", s.dimensions},
+            {"walk", walk},
             {"es", es},
             {"init", init_distribution_name(s.init)},
             {"generations", s.generations},
@@ -41,6 +47,12 @@ JobSpec spec_from_json(const json& j) {
   JobSpec s;
   s.task = j.at("task").get<std::string>();
   s.dimensions = j.at("dimensions").get<int>();
+  const json& walk = j.at("walk");
+  s.walk.robot = walk.at("robot").get<std::string>();
+  s.walk.hidden = walk.at("hidden").get<int>();
+  s.walk.seconds = walk.at("seconds").get<float>();
+  s.walk.control_every = walk.at("control_every").get<int>();
+  s.walk.fall_height_fraction = walk.at("fall_height_fraction").get<float>();
   const json& es = j.at("es");
   s.es.population = es.at("population").get<int>();
   s.es.offspring = es.at("offspring").get<int>();
@@ -117,9 +129,12 @@ Expected<ChampionRecord> read_champion(const std::string& path) {
     r.generation = j.at("generation").get<std::int64_t>();
     r.fitness = j.at("fitness").get<float>();
     r.genes = j.at("genes").get<std::vector<float>>();
-    if (static_cast<int>(r.genes.size()) != r.spec.dimensions) {
+    // the genome must be the one the recorded job evolves
+    const auto job = compile_job(r.spec);
+    if (!job) return invalid_argument(path + ": its job does not compile: " + job.status().message());
+    if (static_cast<int>(r.genes.size()) != job->length) {
       return invalid_argument(path + ": genes has " + std::to_string(r.genes.size()) +
-                              " values, dimensions = " + std::to_string(r.spec.dimensions));
+                              " values, the job's genome has " + std::to_string(job->length));
     }
     return r;
   } catch (const json::exception& e) {

@@ -22,6 +22,37 @@ std::uint64_t probability_threshold(float p) {
   return static_cast<std::uint64_t>(std::llround(static_cast<double>(p) * 4294967296.0));
 }
 
+// Controller weights start in [-1, 1] unless the spec says otherwise.
+constexpr double kWalkWeightBound = 1.0;
+
+// Loads the robot and sizes the controller to it.
+Status compile_walk(const WalkSpec& w, JobModel& m) {
+  const bool is_path = w.robot.find('/') != std::string::npos || w.robot.ends_with(".robot");
+  auto robot = is_path ? load_robot(w.robot) : builtin_robot(w.robot);
+  if (!robot) return robot.status();
+  if (w.hidden < 1 || w.hidden > kMaxHidden) {
+    return out_of_range("walk.hidden", w.hidden, "in [1, " + std::to_string(kMaxHidden) + "]");
+  }
+  if (!(w.seconds > 0.0f && w.seconds <= kMaxEpisodeSeconds)) {
+    return out_of_range("walk.seconds", w.seconds, "in (0, 3600] s");
+  }
+  if (w.control_every < 1 || w.control_every > 1000) {
+    return out_of_range("walk.control_every", w.control_every, "in [1, 1000] physics steps");
+  }
+  if (!(w.fall_height_fraction >= 0.0f && w.fall_height_fraction < 1.0f)) {
+    return out_of_range("walk.fall_height_fraction", w.fall_height_fraction, "in [0, 1)");
+  }
+  m.kind = TaskKind::kWalk;
+  m.controller = {robot->sensor_count(), w.hidden, robot->actuator_count()};
+  if (m.controller.genome_length() > kMaxDimensions) {
+    return out_of_range("walk.hidden", w.hidden,
+                        "small enough that the genome has at most " + std::to_string(kMaxDimensions) + " genes");
+  }
+  m.length = static_cast<int>(m.controller.genome_length());
+  m.robot = std::make_shared<const RobotModel>(std::move(*robot));
+  return Status::ok();
+}
+
 Status check_unit_interval(const char* field, float v) {
   if (!(v >= 0.0f && v <= 1.0f)) return out_of_range(field, v, "a probability in [0, 1]");
   return Status::ok();
@@ -33,18 +64,22 @@ Expected<JobModel> compile_job(const JobSpec& spec) {
   JobModel m{};
   m.spec = spec;
 
-  const auto task = analytic_function_from_name(spec.task);
-  if (!task) {
-    return invalid_argument("task = \"" + spec.task +
-                            "\" is not a known task: must be one of sphere, rastrigin, rosenbrock, ackley");
+  if (spec.task == "walk") {
+    EVO_RETURN_IF_ERROR(compile_walk(spec.walk, m));
+  } else {
+    const auto task = analytic_function_from_name(spec.task);
+    if (!task) {
+      return invalid_argument("task = \"" + spec.task +
+                              "\" is not a known task: must be one of sphere, rastrigin, rosenbrock, ackley, walk");
+    }
+    m.kind = TaskKind::kAnalytic;
+    m.task = *task;
+    if (spec.dimensions < 1 || spec.dimensions > kMaxDimensions) {
+      return out_of_range("dimensions", spec.dimensions, "in [1, " + std::to_string(kMaxDimensions) + "]");
+    }
+    m.length = spec.dimensions;
   }
-  m.task = *task;
-
-  if (spec.dimensions < 1 || spec.dimensions > kMaxDimensions) {
-    return out_of_range("dimensions", spec.dimensions, "in [1, " + std::to_string(kMaxDimensions) + "]");
-  }
-  m.length = spec.dimensions;
-  m.row_stride = (spec.dimensions + kRowAlignFloats - 1) / kRowAlignFloats * kRowAlignFloats;
+  m.row_stride = (m.length + kRowAlignFloats - 1) / kRowAlignFloats * kRowAlignFloats;
 
   const EsParams& es = spec.es;
   if (es.population < 2 || es.population > kMaxPopulation) {
@@ -70,7 +105,7 @@ Expected<JobModel> compile_job(const JobSpec& spec) {
   m.elite_count = static_cast<int>(std::floor(static_cast<double>(es.elite_fraction) * m.mu));
   m.shaping = es.shaping;
 
-  const double box = analytic_default_bound(m.task);
+  const double box = m.kind == TaskKind::kWalk ? kWalkWeightBound : analytic_default_bound(m.task);
   m.lower = spec.lower.value_or(static_cast<float>(-box));
   m.upper = spec.upper.value_or(static_cast<float>(box));
   if (!(std::fabs(m.lower) <= kMaxBound)) return out_of_range("lower", m.lower, "finite and in [-1e18, 1e18]");

@@ -8,7 +8,11 @@
 #include <optional>
 #include <string>
 
+#include <memory>
+
 #include "evo/analytic.hpp"
+#include "evo/elman.hpp"
+#include "evo/robot.hpp"
 #include "evo/status.hpp"
 
 namespace evo {
@@ -43,10 +47,20 @@ struct EsParams {
   Shaping shaping = Shaping::kMinMax;
 };
 
-// Everything a user chooses about a job of the ES engine on an analytic task.
+// The walk task: an Elman controller drives a robot; fitness is the forward distance.
+struct WalkSpec {
+  std::string robot = "humanoid";     // a built-in robot (humanoid, quadruped) or a .robot file path
+  int hidden = 16;                    // Elman hidden (and context) neurons
+  float seconds = 10.0f;              // simulated episode length, s
+  int control_every = 2;              // physics steps per controller step
+  float fall_height_fraction = 0.5f;  // fallen when the torso is below this x its initial height
+};
+
+// Everything a user chooses about a job.
 struct JobSpec {
-  std::string task = "sphere";  // sphere, rastrigin, rosenbrock, ackley
-  int dimensions = 30;          // genome length L
+  std::string task = "sphere";  // sphere, rastrigin, rosenbrock, ackley, or walk
+  int dimensions = 30;          // genome length L of an analytic task (walk: set by the network)
+  WalkSpec walk;                // the walk task's settings
   std::optional<float> lower;   // gene bounds; unset: the task's customary box
   std::optional<float> upper;
   InitDistribution init = InitDistribution::kUniform;
@@ -69,15 +83,24 @@ inline constexpr int kMaxThreads = 1024;
 // Rows of the genome matrix are padded to this many floats (128 bytes); see population.hpp.
 inline constexpr int kRowAlignFloats = 32;
 
+inline constexpr int kMaxHidden = 8192;
+inline constexpr float kMaxEpisodeSeconds = 3600.0f;
+
+// What a job's fitness measures.
+enum class TaskKind { kAnalytic, kWalk };
+
 // A validated job: sizes derived, probabilities turned into integer thresholds.
 struct JobModel {
-  AnalyticFunction task;
-  int mu;           // parents
-  int lambda;       // offspring per generation
-  int length;       // genes per genome, L
-  int row_stride;   // floats between consecutive genomes (L rounded up to kRowAlignFloats)
-  int slots;        // genome rows held: mu + lambda + 1 (the champion's row is pinned)
-  int elite_count;  // floor(elite_fraction * mu)
+  TaskKind kind;
+  AnalyticFunction task;                    // kAnalytic only
+  std::shared_ptr<const RobotModel> robot;  // kWalk only
+  ElmanShape controller;                    // kWalk only: sensors -> hidden -> actuators
+  int mu;                                   // parents
+  int lambda;                               // offspring per generation
+  int length;                               // genes per genome, L
+  int row_stride;                           // floats between consecutive genomes (L rounded up to kRowAlignFloats)
+  int slots;                                // genome rows held: mu + lambda + 1 (the champion's row is pinned)
+  int elite_count;                          // floor(elite_fraction * mu)
   float lower, upper;
   InitDistribution init;
   float init_mean, init_sigma;

@@ -159,6 +159,9 @@ double lowest_point(const Body& body);
 // Parses and validates robot text; errors read "SOURCE:LINE: what: field = value ...".
 Expected<RobotModel> parse_robot(std::string_view text, std::string_view source_name);
 
+// The shipped robot `name` (humanoid, quadruped), compiled into every binary.
+Expected<RobotModel> builtin_robot(std::string_view name);
+
 // Reads and parses a .robot file, naming `path` in its errors.
 Expected<RobotModel> load_robot(const std::string& path);
 

@@ -64,7 +64,8 @@ std::uint64_t host_memory_bytes() {
 // The reference backend: every operator's _ref function on host memory.
 class CpuEngine final : public Engine {
  public:
-  CpuEngine(const JobModel& m, const EsConstants& c) : m_(m), c_(c), state_(c), threads_(resolve_threads(m.threads)) {}
+  CpuEngine(const JobModel& m, const EsConstants& c, HostEvaluator* evaluator)
+      : m_(m), c_(c), state_(c), threads_(resolve_threads(m.threads)), evaluator_(evaluator) {}
 
   const char* backend() const override { return "cpu"; }
   std::string device() const override { return "host, " + std::to_string(threads_) + " threads"; }
@@ -72,7 +73,7 @@ class CpuEngine final : public Engine {
 
   Expected<GenerationStats> start() override {
     init_population_ref(c_, state_.view, threads_);
-    evaluate_rows(c_.mu);
+    EVO_RETURN_IF_ERROR(evaluate_rows(c_.mu));
     replace_ref(c_, state_.view, replace_args(c_, 0));
     generation_ = 0;
     return state_.stats;
@@ -83,10 +84,7 @@ class CpuEngine final : public Engine {
     return Status::ok();
   }
 
-  Status evaluate() override {
-    evaluate_rows(c_.lambda);
-    return Status::ok();
-  }
+  Status evaluate() override { return evaluate_rows(c_.lambda); }
 
   Expected<GenerationStats> tell() override {
     ++generation_;
@@ -97,21 +95,24 @@ class CpuEngine final : public Engine {
   Expected<Snapshot> snapshot() override { return make_snapshot(c_, generation_, state_.view); }
 
  private:
-  void evaluate_rows(int count) {
+  Status evaluate_rows(int count) {
     const tasks::GenomeBatch batch{state_.view.genes, c_.row_stride, c_.length, state_.view.offspring_slot, count};
+    if (evaluator_) return evaluator_->evaluate(batch, state_.view.offspring_fitness);
     tasks::evaluate_analytic_ref(m_.task, batch, state_.view.offspring_fitness, threads_);
+    return Status::ok();
   }
 
   JobModel m_;
   EsConstants c_;
   HostState state_;
   int threads_;
+  HostEvaluator* evaluator_;  // null: the analytic task
   std::int64_t generation_ = 0;
 };
 
 }  // namespace
 
-Expected<std::unique_ptr<Engine>> make_cpu_engine(const JobModel& m) {
+Expected<std::unique_ptr<Engine>> make_cpu_engine(const JobModel& m, HostEvaluator* evaluator) {
   const EsConstants c = es_constants(m);
   const std::uint64_t need = state_bytes(c);
   const std::uint64_t have = host_memory_bytes();
@@ -121,17 +122,28 @@ Expected<std::unique_ptr<Engine>> make_cpu_engine(const JobModel& m) {
                               " of them genomes); the CPU backend allows half of the machine's " +
                               std::to_string(have) + " bytes");
   }
-  return std::unique_ptr<Engine>(new CpuEngine(m, c));
+  return std::unique_ptr<Engine>(new CpuEngine(m, c, evaluator));
 }
 
-Expected<std::unique_ptr<Engine>> make_engine(const JobModel& m, const LaunchShape& shape) {
+Expected<std::unique_ptr<Engine>> make_engine(const JobModel& m, const LaunchShape& shape, HostEvaluator* evaluator) {
+  if (m.kind == TaskKind::kWalk) {
+    if (evaluator == nullptr) {
+      return Status{StatusCode::kFailedPrecondition, "the walk task needs a physics evaluator (server/sim)"};
+    }
+    if (m.backend == Backend::kCuda) {
+      return unavailable(
+          "backend = cuda is not available for task = walk in this version: its batched GPU controller loop is "
+          "still to come; use backend = cpu or auto");
+    }
+    return make_cpu_engine(m, evaluator);
+  }
   switch (m.backend) {
     case Backend::kCpu:
-      return make_cpu_engine(m);
+      return make_cpu_engine(m, nullptr);
     case Backend::kCuda:
       return make_cuda_engine(m, shape);
     case Backend::kAuto:
-      return cuda_device_available() ? make_cuda_engine(m, shape) : make_cpu_engine(m);
+      return cuda_device_available() ? make_cuda_engine(m, shape) : make_cpu_engine(m, nullptr);
   }
   return invalid_argument("backend is not one of auto, cpu, cuda");
 }

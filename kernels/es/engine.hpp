@@ -16,6 +16,7 @@
 #include "es/population.hpp"
 #include "evo/job_spec.hpp"
 #include "evo/status.hpp"
+#include "tasks/analytic.hpp"
 
 namespace evo::es {
 
@@ -38,6 +39,15 @@ struct Snapshot {
   Champion champion{};
   std::vector<float> champion_genes;  // [L], empty before a finite fitness
   GenerationStats stats{};
+};
+
+// Evaluates genomes held in host memory for a task this library does not know (the
+// physics of the walk task lives in server/sim). Must write every fitness; NaN ranks last.
+class HostEvaluator {
+ public:
+  virtual ~HostEvaluator() = default;
+  // fitness[i] for genome batch.rows[i].
+  virtual Status evaluate(const tasks::GenomeBatch& batch, float* fitness) = 0;
 };
 
 // One job's population and operators on a backend.
@@ -68,9 +78,11 @@ class Engine {
   virtual Expected<Snapshot> snapshot() = 0;
 };
 
-// The engine for a compiled job on the backend it asks for (auto: CUDA when usable).
+// The engine for a compiled job on the backend it asks for (auto: CUDA when usable;
+// the walk task runs on the CPU backend, with `evaluator`, which must outlive the engine).
 // Refuses, naming the bytes needed and free, a job whose state does not fit.
-Expected<std::unique_ptr<Engine>> make_engine(const JobModel& m, const LaunchShape& shape = {});
+Expected<std::unique_ptr<Engine>> make_engine(const JobModel& m, const LaunchShape& shape = {},
+                                              HostEvaluator* evaluator = nullptr);
 
 // The backends this build has, e.g. "cpu" or "cpu, cuda".
 std::string compiled_backends();
@@ -85,7 +97,7 @@ std::uint64_t state_bytes(const EsConstants& c);
 Snapshot make_snapshot(const EsConstants& c, std::int64_t generation, const PopulationView& host);
 
 // Engines of each backend (make_engine picks one).
-Expected<std::unique_ptr<Engine>> make_cpu_engine(const JobModel& m);
+Expected<std::unique_ptr<Engine>> make_cpu_engine(const JobModel& m, HostEvaluator* evaluator);
 Expected<std::unique_ptr<Engine>> make_cuda_engine(const JobModel& m, const LaunchShape& shape);
 
 }  // namespace evo::es

@@ -35,6 +35,23 @@ TEST(JobSpec, RowStrideRoundsUpTo128Bytes) {
   }
 }
 
+TEST(JobSpec, WalkSizesTheGenomeFromTheRobotAndTheNetwork) {
+  JobSpec s;
+  s.task = "walk";
+  s.walk.hidden = 8;
+  const auto m = compile_job(s);
+  ASSERT_TRUE(m) << m.status().message();
+  EXPECT_EQ(m->kind, TaskKind::kWalk);
+  // the humanoid: 39 sensors, 15 actuators; 8 x (39 + 8 + 1) + 15 x (8 + 1) genes
+  EXPECT_EQ(m->controller.inputs, 39);
+  EXPECT_EQ(m->controller.outputs, 15);
+  EXPECT_EQ(m->length, 8 * 48 + 15 * 9);
+  EXPECT_EQ(m->row_stride, 544);  // 519 rounded up to 32
+  EXPECT_FLOAT_EQ(m->lower, -1.0f);
+  s.walk.robot = "nosuch";
+  EXPECT_NE(compile_job(s).status().message().find("robot = \"nosuch\""), std::string::npos);
+}
+
 TEST(JobSpec, ProbabilityOneAlwaysFiresAndZeroNever) {
   JobSpec s;
   s.es.mutation_rate = 1.0f;
@@ -95,7 +112,15 @@ INSTANTIATE_TEST_SUITE_P(
         BadCase{"target_nan", [](JobSpec& s) { s.target_fitness = kNan; }, "target_fitness = nan", "finite"},
         BadCase{"threads_negative", [](JobSpec& s) { s.threads = -1; }, "threads = -1", "[0, 1024]"},
         BadCase{"task_unknown", [](JobSpec& s) { s.task = "griewank"; }, "task = \"griewank\"",
-                "sphere, rastrigin, rosenbrock, ackley"}),
+                "sphere, rastrigin, rosenbrock, ackley, walk"},
+        BadCase{"walk_hidden_0", [](JobSpec& s) { s.task = "walk", s.walk.hidden = 0; }, "walk.hidden = 0",
+                "[1, 8192]"},
+        BadCase{"walk_seconds_negative", [](JobSpec& s) { s.task = "walk", s.walk.seconds = -1.0f; },
+                "walk.seconds = -1", "(0, 3600]"},
+        BadCase{"walk_control_every_0", [](JobSpec& s) { s.task = "walk", s.walk.control_every = 0; },
+                "walk.control_every = 0", "[1, 1000]"},
+        BadCase{"walk_fall_fraction_1", [](JobSpec& s) { s.task = "walk", s.walk.fall_height_fraction = 1.0f; },
+                "walk.fall_height_fraction = 1", "[0, 1)"}),
     [](const auto& info) { return std::string(info.param.name); });
 
 }  // namespace
