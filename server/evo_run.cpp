@@ -1,6 +1,7 @@
 // evo-run: evolves one job in this process and shows its progress; optionally saves the champion.
 //
 //   evo-run --task rastrigin --dimensions 30 --generations 500 --champion best.json
+//   evo-run --task walk --robot humanoid --hidden 16 --episode-seconds 5 --generations 50
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
@@ -12,6 +13,7 @@
 #include "evo/champion.hpp"
 #include "evo/job_spec.hpp"
 #include "progress.hpp"
+#include "sim/walk_task.hpp"
 
 namespace {
 
@@ -29,8 +31,13 @@ int main(int argc, char** argv) {
   bool verbose = false;
 
   CLI::App app{"Evolve one job in-process with the evo ES engine (backends: " + evo::es::compiled_backends() + ")"};
-  app.add_option("--task", spec.task, "sphere, rastrigin, rosenbrock or ackley")->capture_default_str();
-  app.add_option("--dimensions", spec.dimensions, "genes per genome")->capture_default_str();
+  app.add_option("--task", spec.task, "sphere, rastrigin, rosenbrock, ackley, or walk")->capture_default_str();
+  app.add_option("--dimensions", spec.dimensions, "genes per genome of an analytic task")->capture_default_str();
+  app.add_option("--robot", spec.walk.robot, "walk: humanoid, quadruped, or a .robot file")->capture_default_str();
+  app.add_option("--hidden", spec.walk.hidden, "walk: Elman hidden neurons")->capture_default_str();
+  app.add_option("--episode-seconds", spec.walk.seconds, "walk: simulated seconds per episode")->capture_default_str();
+  app.add_option("--control-every", spec.walk.control_every, "walk: physics steps per controller step")
+      ->capture_default_str();
   app.add_option("--population", spec.es.population, "mu: parents per generation")->capture_default_str();
   app.add_option("--offspring", spec.es.offspring, "lambda: offspring per generation (0: mu)")->capture_default_str();
   app.add_option("--generations", spec.generations, "budget in generations")->capture_default_str();
@@ -61,13 +68,22 @@ int main(int argc, char** argv) {
 
   auto model = evo::compile_job(spec);
   if (!model) return fail(model.status());
-  auto engine = evo::es::make_engine(*model);
+  // the walk task's physics runs on a worker pool that the engine calls for each evaluation
+  std::unique_ptr<evo::sim::WalkEvaluator> walk;
+  if (model->kind == evo::TaskKind::kWalk) {
+    auto created = evo::sim::WalkEvaluator::create(*model, spec.threads);
+    if (!created) return fail(created.status());
+    walk = std::move(*created);
+  }
+  auto engine = evo::es::make_engine(*model, {}, walk.get());
   if (!engine) return fail(engine.status());
   evo::es::Engine& e = **engine;
-  std::printf("evo-run: %s, %d dimensions, mu=%d lambda=%d, %lld generations, seed %llu, backend %s (%s)\n",
-              evo::analytic_function_name(model->task), model->length, model->mu, model->lambda,
-              static_cast<long long>(model->generations), static_cast<unsigned long long>(model->seed), e.backend(),
-              e.device().c_str());
+  const std::string task =
+      walk ? "walk (" + model->robot->name + ", " + std::to_string(model->controller.hidden) + " hidden neurons)"
+           : std::string(evo::analytic_function_name(model->task));
+  std::printf("evo-run: %s, %d genes, mu=%d lambda=%d, %lld generations, seed %llu, backend %s (%s)\n", task.c_str(),
+              model->length, model->mu, model->lambda, static_cast<long long>(model->generations),
+              static_cast<unsigned long long>(model->seed), e.backend(), e.device().c_str());
 
   evo::ProgressLine progress(stdout, model->generations, every);
   auto stats = e.start();
@@ -79,6 +95,12 @@ int main(int argc, char** argv) {
     progress.update(*stats);
   }
   progress.finish(*stats);
+  if (walk) {
+    const auto& t = walk->totals();
+    std::printf("episodes: %lld, %lld fell, %lld blew up (fitness NaN), %lld physics steps\n",
+                static_cast<long long>(t.episodes), static_cast<long long>(t.falls), static_cast<long long>(t.blow_ups),
+                static_cast<long long>(t.steps));
+  }
 
   if (!champion_path.empty()) {
     auto snap = e.snapshot();

@@ -1,0 +1,34 @@
+// The walk task as the ES engine sees it: a HostEvaluator that runs each genome's episode
+// on a worker pool of ODE threads.
+#pragma once
+
+#include <memory>
+
+#include "es/engine.hpp"
+#include "evo/job_spec.hpp"
+#include "sim/episode.hpp"
+#include "sim/worker_pool.hpp"
+
+namespace evo::sim {
+
+// Evaluates controllers of a walk job: fitness = forward distance walked (NaN on a blow-up).
+class WalkEvaluator final : public es::HostEvaluator {
+ public:
+  // A pool of `threads` workers (0: one per core) for the job's robot and episode settings.
+  static Expected<std::unique_ptr<WalkEvaluator>> create(const JobModel& m, int threads);
+
+  Status evaluate(const tasks::GenomeBatch& batch, float* fitness) override;
+
+  // Episodes, falls, blow-ups and physics steps over every evaluation so far.
+  const EpisodeStats& totals() const { return totals_; }
+
+ private:
+  WalkEvaluator(const JobModel& m, std::unique_ptr<WorkerPool> pool);
+
+  ElmanShape net_;
+  WalkParams walk_;
+  std::unique_ptr<WorkerPool> pool_;
+  EpisodeStats totals_;
+};
+
+}  // namespace evo::sim
