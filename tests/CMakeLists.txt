@@ -27,7 +27,6 @@ target_compile_definitions(server_test PRIVATE EVO_RUN_PATH="$<TARGET_FILE:evo-r
 add_dependencies(server_test evo-run)
 evo_add_test(sim_test server/episode_test.cpp server/walk_task_test.cpp server/world_test.cpp)
 target_link_libraries(sim_test PRIVATE evo_sim)
-target_compile_definitions(sim_test PRIVATE EVO_ROBOTS_DIR="${PROJECT_SOURCE_DIR}/server/robots")
 if(EVO_HAVE_CUDA)
   evo_add_test(kernels_cuda_test kernels/elman_cuda_test.cpp kernels/engine_cuda_test.cpp)
   target_link_libraries(kernels_cuda_test PRIVATE CUDA::cudart_static)

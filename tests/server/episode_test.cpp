@@ -12,23 +12,13 @@
 #include <vector>
 
 #include "control/elman.hpp"
+#include "shipped_robot.hpp"
 #include "sim/worker_pool.hpp"
-
-#ifndef EVO_ROBOTS_DIR
-#error "EVO_ROBOTS_DIR must name the folder of the shipped .robot files"
-#endif
 
 namespace evo::sim {
 namespace {
 
-const std::string kRobotsDir = EVO_ROBOTS_DIR;
 constexpr int kHidden = 4;
-
-RobotModel load_shipped(const std::string& file) {
-  auto m = load_robot(kRobotsDir + "/" + file);
-  EXPECT_TRUE(m) << m.status().message();
-  return m ? *m : RobotModel{};
-}
 
 ElmanShape shape_for(const RobotModel& m) { return {m.sensor_count(), kHidden, m.actuator_count()}; }
 
@@ -54,7 +44,7 @@ class EpisodeTest : public ::testing::Test {
 
   std::optional<ThreadPhysics> physics_;
   std::int64_t messages_at_start_ = 0;
-  const RobotModel humanoid_ = load_shipped("humanoid.robot");
+  const RobotModel humanoid_ = testing::shipped_robot("humanoid");
   const ElmanShape net_ = shape_for(humanoid_);
 };
 

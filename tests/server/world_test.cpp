@@ -1,4 +1,5 @@
 #include "sim/world.hpp"
+#include "shipped_robot.hpp"
 
 #include <gtest/gtest.h>
 
@@ -11,21 +12,10 @@
 #include <thread>
 #include <vector>
 
-#ifndef EVO_ROBOTS_DIR
-#error "EVO_ROBOTS_DIR must name the folder of the shipped .robot files"
-#endif
-
 namespace evo::sim {
 namespace {
 
-const std::string kRobotsDir = EVO_ROBOTS_DIR;
 constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
-
-RobotModel load_shipped(const std::string& file) {
-  auto m = load_robot(kRobotsDir + "/" + file);
-  EXPECT_TRUE(m) << m.status().message();
-  return m ? *m : RobotModel{};
-}
 
 // bit equality of doubles (NaN-safe, -0 != +0): what "deterministic" means here
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
@@ -111,7 +101,7 @@ class WorldTest : public ::testing::Test {
   std::optional<ThreadPhysics> physics_;  // after init_ode_process()
   std::int64_t messages_at_start_ = 0;
   std::int64_t expected_messages_ = 0;
-  const RobotModel humanoid_ = load_shipped("humanoid.robot");
+  const RobotModel humanoid_ = testing::shipped_robot("humanoid");
 };
 
 // 1. the world has the model's structure and mass
@@ -130,7 +120,7 @@ TEST_F(WorldTest, HumanoidWorldHasTheModelsBodiesJointsDofsAndMass) {
     EXPECT_TRUE(same_bits(w->body_state(i).position, humanoid_.bodies[i].position)) << humanoid_.bodies[i].name;
   }
 
-  const RobotModel quadruped = load_shipped("quadruped.robot");
+  const RobotModel quadruped = testing::shipped_robot("quadruped");
   auto q = RobotWorld::create(quadruped, PhysicsParams{});
   ASSERT_TRUE(q) << q.status().message();
   EXPECT_EQ(q->body_count(), 9);
