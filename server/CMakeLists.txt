@@ -1,5 +1,5 @@
 # evo-run: runs one job in-process with the ES engine (no service), printing its progress.
-add_executable(evo-run evo_run.cpp progress.cpp)
+add_executable(evo-run evo_run.cpp progress.cpp replay.cpp)
 target_link_libraries(evo-run PRIVATE evo_kernels evo_sim CLI11::CLI11 spdlog::spdlog)
 
 # evo_sim: robot episodes (ODE worlds built from robot models, Elman controllers) and the worker pool

@@ -2,6 +2,7 @@
 //
 //   evo-run --task rastrigin --dimensions 30 --generations 500 --champion best.json
 //   evo-run --task walk --robot humanoid --hidden 16 --episode-seconds 5 --generations 50
+//   evo-run --replay walker.json --trajectory walker.csv
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
@@ -13,6 +14,7 @@
 #include "evo/champion.hpp"
 #include "evo/job_spec.hpp"
 #include "progress.hpp"
+#include "replay.hpp"
 #include "sim/walk_task.hpp"
 
 namespace {
@@ -22,6 +24,20 @@ int fail(const evo::Status& s) {
   return s.code() == evo::StatusCode::kInvalidArgument ? 2 : 1;
 }
 
+// Re-simulates a champion; exit 0 when it reproduces its recorded fitness bit for bit.
+int replay(const std::string& path, const std::string& trajectory) {
+  const auto champion = evo::read_champion(path);
+  if (!champion) return fail(champion.status());
+  const auto r = evo::replay_champion(*champion, trajectory);
+  if (!r) return fail(r.status());
+  std::printf("replay: %s from generation %lld: fitness %.9g, recorded %.9g: %s\n", champion->spec.task.c_str(),
+              static_cast<long long>(champion->generation), static_cast<double>(r->fitness),
+              static_cast<double>(champion->fitness), r->identical ? "identical" : "DIFFERENT");
+  if (r->frames > 0)
+    std::printf("trajectory: %lld frames written to %s\n", static_cast<long long>(r->frames), trajectory.c_str());
+  return r->identical ? 0 : 1;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -29,6 +45,8 @@ int main(int argc, char** argv) {
   std::string champion_path;
   int every = 10;
   bool verbose = false;
+  std::string replay_path;
+  std::string trajectory_path;
 
   CLI::App app{"Evolve one job in-process with the evo ES engine (backends: " + evo::es::compiled_backends() + ")"};
   app.add_option("--task", spec.task, "sphere, rastrigin, rosenbrock, ackley, or walk")->capture_default_str();
@@ -63,8 +81,12 @@ int main(int argc, char** argv) {
   app.add_option("--champion", champion_path, "write the champion to this JSON file");
   app.add_option("--every", every, "print every N generations when not on a terminal")->capture_default_str();
   app.add_flag("--verbose", verbose, "log details (launch tuning, allocation)");
+  app.add_option("--replay", replay_path, "re-simulate this champion file instead of evolving; checks its fitness");
+  app.add_option("--trajectory", trajectory_path, "with --replay of a walk champion: write body poses (CSV)");
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(verbose ? spdlog::level::info : spdlog::level::warn);
+
+  if (!replay_path.empty()) return replay(replay_path, trajectory_path);
 
   auto model = evo::compile_job(spec);
   if (!model) return fail(model.status());

@@ -67,7 +67,8 @@ Expected<EpisodeResult> run_walk_episode(RobotWorld& world, const ElmanShape& ne
 }
 
 Expected<EpisodeResult> run_walk_episode(RobotWorld& world, const ElmanShape& net, const float* genome,
-                                         const WalkParams& p, EpisodeScratch& scratch, const Perturbation* kick) {
+                                         const WalkParams& p, EpisodeScratch& scratch, const Perturbation* kick,
+                                         const StepObserver& observe) {
   EVO_RETURN_IF_ERROR(validate(p));
   if (net.hidden < 0 || net.inputs < 0) {
     return invalid_argument("elman shape inputs = " + std::to_string(net.inputs) +
@@ -91,6 +92,7 @@ Expected<EpisodeResult> run_walk_episode(RobotWorld& world, const ElmanShape& ne
     return invalid_argument("elman inputs = " + std::to_string(net.inputs) +
                             " does not match the robot: " + s.message());
   }
+  if (observe) observe(world);
   const Vec3 start = world.torso_position();
   const double fall_height = p.fall_height_fraction * start.z;
   const std::int64_t total = std::llround(p.seconds / world.params().dt);
@@ -108,6 +110,7 @@ Expected<EpisodeResult> run_walk_episode(RobotWorld& world, const ElmanShape& ne
     if (kick != nullptr && world.step_count() == kick->after_step) {
       world.set_body_velocity(kick->body, kick->linear, kick->angular);
     }
+    if (observe) observe(world);
     // a blow-up is data: worst fitness, and the pool counts it
     if (!world.finite()) {
       r.blew_up = true;

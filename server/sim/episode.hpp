@@ -9,6 +9,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "evo/elman.hpp"
@@ -71,9 +72,12 @@ Status check_controller(const RobotModel& model, const ElmanShape& net);
 Expected<EpisodeResult> run_walk_episode(RobotWorld& world, const ElmanShape& net, const float* genome,
                                          const WalkParams& p);
 
-// The same with caller-owned buffers and an optional kick (nullptr for none).
+// Called with the world after its reset and after every physics step (replay records frames).
+using StepObserver = std::function<void(const RobotWorld&)>;
+
+// The same with caller-owned buffers, an optional kick (nullptr for none) and an optional observer.
 Expected<EpisodeResult> run_walk_episode(RobotWorld& world, const ElmanShape& net, const float* genome,
                                          const WalkParams& p, EpisodeScratch& scratch,
-                                         const Perturbation* kick = nullptr);
+                                         const Perturbation* kick = nullptr, const StepObserver& observe = {});
 
 }  // namespace evo::sim

@@ -8,6 +8,8 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <string>
 
 #include "evo/champion.hpp"
@@ -58,6 +60,48 @@ TEST(EvoRun, ChampionFileReevaluatesToItsRecordedFitness) {
   float fitness = 0.0f;
   tasks::evaluate_analytic_ref(AnalyticFunction::kRosenbrock, {champ->genes.data(), 9, 9, &row, 1}, &fitness, 1);
   EXPECT_EQ(std::memcmp(&fitness, &champ->fitness, sizeof fitness), 0) << fitness << " vs " << champ->fitness;
+  std::filesystem::remove_all(dir);
+}
+
+TEST(EvoRun, ReplayReproducesAWalkChampionAndWritesItsTrajectory) {
+  char tmpl[] = "/tmp/evo_replay_test_XXXXXX";
+  const std::filesystem::path dir = mkdtemp(tmpl);
+  const std::string champion = dir / "walker.json";
+  const std::string trajectory = dir / "walker.csv";
+  const Outcome run = run_evo(
+      "--backend cpu --task walk --hidden 4 --episode-seconds 1 --population 10 "
+      "--generations 3 --champion " +
+      champion);
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  const Outcome replay = run_evo("--replay " + champion + " --trajectory " + trajectory);
+  ASSERT_EQ(replay.exit_code, 0) << replay.output;
+  EXPECT_NE(replay.output.find(": identical"), std::string::npos) << replay.output;
+  // one row per body (12) per frame, after the header; frame 0 is the standing pose
+  long long frames = 0;
+  const auto at = replay.output.find("trajectory: ");
+  ASSERT_NE(at, std::string::npos) << replay.output;
+  frames = std::stoll(replay.output.substr(at + 12));
+  std::ifstream csv(trajectory);
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "step,time,body,x,y,z,qw,qx,qy,qz");
+  std::getline(csv, line);
+  EXPECT_EQ(line.rfind("0,0.000000,torso,0,0,2.1,", 0), 0u) << line;
+  long long rows = 1;
+  while (std::getline(csv, line)) ++rows;
+  EXPECT_EQ(rows, 12 * frames);
+  EXPECT_FALSE(std::filesystem::exists(trajectory + ".tmp"));
+  // a champion whose recorded fitness was altered is reported as different
+  std::ifstream in(champion);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const auto f = text.find("\"fitness\": ");
+  ASSERT_NE(f, std::string::npos);
+  const auto end = text.find_first_of(",\n", f);
+  text.replace(f, end - f, "\"fitness\": 12345.5");  // a distance no 1 s episode walks
+  std::ofstream(champion) << text;
+  const Outcome tampered = run_evo("--replay " + champion);
+  EXPECT_EQ(tampered.exit_code, 1) << tampered.output;
+  EXPECT_NE(tampered.output.find("DIFFERENT"), std::string::npos) << tampered.output;
   std::filesystem::remove_all(dir);
 }
 

@@ -1,0 +1,73 @@
+#include "replay.hpp"
+
+#include <cstdio>
+#include <cstring>
+
+#include "sim/episode.hpp"
+#include "sim/world.hpp"
+#include "tasks/analytic.hpp"
+
+namespace evo {
+namespace {
+
+bool same_bits(float a, float b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+// Runs the walk episode again, writing one CSV row per body per frame when `out` is set.
+Expected<sim::EpisodeResult> replay_walk(const JobModel& m, const std::vector<float>& genes, std::FILE* out,
+                                         std::int64_t& frames) {
+  EVO_RETURN_IF_ERROR(sim::init_ode_process());
+  sim::ThreadPhysics physics;
+  EVO_RETURN_IF_ERROR(physics.status());
+  auto world = sim::RobotWorld::create(*m.robot, sim::PhysicsParams{});
+  if (!world) return world.status();
+  const sim::WalkParams walk{m.spec.walk.seconds, m.spec.walk.control_every, m.spec.walk.fall_height_fraction};
+  sim::EpisodeScratch scratch;
+  sim::StepObserver observe;
+  if (out != nullptr) {
+    std::fprintf(out, "step,time,body,x,y,z,qw,qx,qy,qz\n");
+    observe = [&](const sim::RobotWorld& w) {
+      for (int b = 0; b < w.body_count(); ++b) {
+        const sim::BodyState s = w.body_state(b);
+        std::fprintf(out, "%lld,%.6f,%s,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", static_cast<long long>(w.step_count()),
+                     w.time(), m.robot->bodies[b].name.c_str(), s.position.x, s.position.y, s.position.z,
+                     s.orientation.w, s.orientation.x, s.orientation.y, s.orientation.z);
+      }
+      ++frames;
+    };
+  }
+  return sim::run_walk_episode(*world, m.controller, genes.data(), walk, scratch, nullptr, observe);
+}
+
+}  // namespace
+
+Expected<ReplayResult> replay_champion(const ChampionRecord& champion, const std::string& trajectory_path) {
+  auto model = compile_job(champion.spec);
+  if (!model) return model.status();
+  ReplayResult r{};
+  if (model->kind == TaskKind::kAnalytic) {
+    const int row = 0;
+    const tasks::GenomeBatch batch{champion.genes.data(), model->length, model->length, &row, 1};
+    tasks::evaluate_analytic_ref(model->task, batch, &r.fitness, 1);
+  } else {
+    const std::string tmp = trajectory_path + ".tmp";
+    std::FILE* out = nullptr;
+    if (!trajectory_path.empty()) {
+      out = std::fopen(tmp.c_str(), "w");
+      if (out == nullptr) return unavailable("cannot create " + tmp + ": " + std::strerror(errno));
+    }
+    auto episode = replay_walk(*model, champion.genes, out, r.frames);
+    if (out != nullptr) {
+      const bool written = std::fflush(out) == 0 && std::fclose(out) == 0;
+      if (!episode || !written || std::rename(tmp.c_str(), trajectory_path.c_str()) != 0) {
+        std::remove(tmp.c_str());
+        if (episode) return unavailable("cannot write " + trajectory_path + ": " + std::strerror(errno));
+      }
+    }
+    if (!episode) return episode.status();
+    r.fitness = episode->fitness;
+  }
+  r.identical = same_bits(r.fitness, champion.fitness);
+  return r;
+}
+
+}  // namespace evo

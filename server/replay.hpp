@@ -1,0 +1,29 @@
+// Replay: re-simulates a champion file outside any service, checks that it reproduces
+// its recorded fitness bit for bit, and optionally writes its trajectory.
+//
+// Trajectory format (CSV, one row per body per frame; frame 0 is the initial pose, then
+// one frame per physics step):
+//   step,time,body,x,y,z,qw,qx,qy,qz
+//   step: physics steps so far; time: s; body: the robot file's body name;
+//   x,y,z: body centre in the world frame, m (z up); qw..qz: orientation, body to world.
+#pragma once
+
+#include <string>
+
+#include "evo/champion.hpp"
+#include "evo/status.hpp"
+
+namespace evo {
+
+// What a replay found.
+struct ReplayResult {
+  float fitness;        // recomputed now
+  bool identical;       // same bits as the recorded fitness
+  std::int64_t frames;  // trajectory frames written (0 without a trajectory or for analytic tasks)
+};
+
+// Re-evaluates the champion's genome on its job's task; a walk champion's trajectory goes to
+// `trajectory_path` (written atomically) unless it is empty.
+Expected<ReplayResult> replay_champion(const ChampionRecord& champion, const std::string& trajectory_path);
+
+}  // namespace evo
