@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "control/elman.hpp"
-#include "shipped_robot.hpp"
+#include "physics_fixture.hpp"
 #include "sim/worker_pool.hpp"
 
 namespace evo::sim {
@@ -31,20 +31,9 @@ std::vector<float> random_genomes(const ElmanShape& net, int n, float scale, uns
   return g;
 }
 
-// every test runs on a thread with ODE ready, and fails on ODE messages it did not expect
-class EpisodeTest : public ::testing::Test {
+// the shared physics fixture, with a controller shaped for the humanoid
+class EpisodeTest : public testing::PhysicsTest {
  protected:
-  void SetUp() override {
-    ASSERT_TRUE(init_ode_process().is_ok());
-    physics_.emplace();
-    ASSERT_TRUE(physics_->status().is_ok()) << physics_->status().message();
-    messages_at_start_ = ode_message_count();
-  }
-  void TearDown() override { EXPECT_EQ(ode_message_count() - messages_at_start_, 0) << "last: " << last_ode_message(); }
-
-  std::optional<ThreadPhysics> physics_;
-  std::int64_t messages_at_start_ = 0;
-  const RobotModel humanoid_ = testing::shipped_robot("humanoid");
   const ElmanShape net_ = shape_for(humanoid_);
 };
 

@@ -1,5 +1,5 @@
 #include "sim/world.hpp"
-#include "shipped_robot.hpp"
+#include "physics_fixture.hpp"
 
 #include <gtest/gtest.h>
 
@@ -85,24 +85,7 @@ void run_sinusoids(RobotWorld& w, int steps) {
   }
 }
 
-// every test runs on a thread with ODE ready, and fails on ODE messages it did not expect
-class WorldTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    ASSERT_TRUE(init_ode_process().is_ok());
-    physics_.emplace();
-    ASSERT_TRUE(physics_->status().is_ok()) << physics_->status().message();
-    messages_at_start_ = ode_message_count();
-  }
-  void TearDown() override {
-    EXPECT_EQ(ode_message_count() - messages_at_start_, expected_messages_) << "last: " << last_ode_message();
-  }
-
-  std::optional<ThreadPhysics> physics_;  // after init_ode_process()
-  std::int64_t messages_at_start_ = 0;
-  std::int64_t expected_messages_ = 0;
-  const RobotModel humanoid_ = testing::shipped_robot("humanoid");
-};
+using WorldTest = testing::PhysicsTest;
 
 // 1. the world has the model's structure and mass
 TEST_F(WorldTest, HumanoidWorldHasTheModelsBodiesJointsDofsAndMass) {

@@ -1,0 +1,43 @@
+// What the physics tests share: the robots compiled into every binary, and a fixture
+// that gives each test a thread with ODE ready and fails on ODE messages it did not expect.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <cstdint>
+#include <optional>
+#include <string_view>
+
+#include "evo/robot.hpp"
+#include "sim/world.hpp"
+
+namespace evo::testing {
+
+// The built-in robot `name` (humanoid, quadruped); fails the test if it does not parse.
+inline RobotModel shipped_robot(std::string_view name) {
+  auto m = builtin_robot(name);
+  EXPECT_TRUE(m) << m.status().message();
+  return m ? *m : RobotModel{};
+}
+
+// ODE initialised, this thread's ThreadPhysics, and the humanoid; a test that provokes ODE
+// messages on purpose sets expected_messages_.
+class PhysicsTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_TRUE(sim::init_ode_process().is_ok());
+    physics_.emplace();
+    ASSERT_TRUE(physics_->status().is_ok()) << physics_->status().message();
+    messages_at_start_ = sim::ode_message_count();
+  }
+  void TearDown() override {
+    EXPECT_EQ(sim::ode_message_count() - messages_at_start_, expected_messages_) << "last: " << sim::last_ode_message();
+  }
+
+  std::optional<sim::ThreadPhysics> physics_;  // after init_ode_process()
+  std::int64_t messages_at_start_ = 0;
+  std::int64_t expected_messages_ = 0;
+  const RobotModel humanoid_ = shipped_robot("humanoid");
+};
+
+}  // namespace evo::testing
