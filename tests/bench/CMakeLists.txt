@@ -1,4 +1,10 @@
-# Benchmarks (run on the GPU machine; see docs/PERFORMANCE.md). Built only with CUDA.
+# Benchmarks (run on the GPU machine; see docs/PERFORMANCE.md).
+
+# CPU physics: worker-pool scaling, steppers, controller share (no CUDA needed)
+add_executable(physics_bench physics_bench.cpp)
+target_link_libraries(physics_bench PRIVATE evo_sim CLI11::CLI11 nlohmann_json::nlohmann_json)
+
+# GPU benchmarks: built only with CUDA
 if(EVO_HAVE_CUDA)
   add_executable(es_generation_bench es_generation_bench.cpp)
   target_link_libraries(es_generation_bench PRIVATE evo_kernels CUDA::cudart_static)
