@@ -61,9 +61,11 @@ find_path(RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)
 add_library(Random123 INTERFACE)
 target_include_directories(Random123 SYSTEM INTERFACE ${RANDOM123_INCLUDE_DIR})
 
+add_subdirectory(proto)
 add_subdirectory(common)
 add_subdirectory(kernels)
 add_subdirectory(server)
+add_subdirectory(client)
 
 include(CTest)
 if(BUILD_TESTING)

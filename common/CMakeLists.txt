@@ -1,10 +1,12 @@
 # Host/device-neutral code shared by every part of evo.
 add_library(evo_common STATIC
   evo/analytic.cpp
+  evo/atomic_file.cpp
   evo/champion.cpp
   evo/job_spec.cpp
   evo/log.cpp
   evo/robot.cpp
+  evo/sha256.cpp
   evo/status.cpp)
 target_include_directories(evo_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
@@ -15,4 +17,5 @@ configure_file(evo/builtin_robots.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/builtin_rob
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
   ${PROJECT_SOURCE_DIR}/server/robots/humanoid.robot ${PROJECT_SOURCE_DIR}/server/robots/quadruped.robot)
 target_sources(evo_common PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/builtin_robots.cpp)
-target_link_libraries(evo_common PUBLIC Random123 Threads::Threads PRIVATE nlohmann_json::nlohmann_json spdlog::spdlog)
+find_package(OpenSSL REQUIRED)
+target_link_libraries(evo_common PUBLIC Random123 Threads::Threads PRIVATE OpenSSL::Crypto nlohmann_json::nlohmann_json spdlog::spdlog)

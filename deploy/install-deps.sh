@@ -9,7 +9,9 @@ packages=(
   librandom123-dev              # Philox counter-based RNG, shared by g++ and nvcc code
   libode-dev                    # rigid-body physics of the robots
   libcli11-dev                  # command lines
-  nlohmann-json3-dev            # job spec files
+  nlohmann-json3-dev            # champion files
+  libgrpc++-dev protobuf-compiler-grpc protobuf-compiler libprotobuf-dev  # the evo.v1 API
+  libssl-dev                    # SHA-256 of downloaded champions
   libgtest-dev libgmock-dev     # unit tests
   libbenchmark-dev              # tests/bench
 )

@@ -3,6 +3,7 @@
 add_library(evo_kernels STATIC
   control/elman_ref.cpp
   es/breed_ref.cpp
+  es/checkpoint.cpp
   es/engine.cpp
   es/host_state.cpp
   es/population.cpp
@@ -16,9 +17,10 @@ if(EVO_HAVE_CUDA)
     es/breed.cu
     es/engine_cuda.cu
     es/replace.cu
+    gpu/device_info.cu
     tasks/analytic.cu)
   target_compile_definitions(evo_kernels PUBLIC EVO_HAVE_CUDA=1)
   target_link_libraries(evo_kernels PUBLIC CUDA::cudart_static)
 else()
-  target_sources(evo_kernels PRIVATE es/engine_no_cuda.cpp)
+  target_sources(evo_kernels PRIVATE es/engine_no_cuda.cpp gpu/device_info_no_cuda.cpp)
 endif()

@@ -1,10 +1,35 @@
-# evo-run: runs one job in-process with the ES engine (no service), printing its progress.
-add_executable(evo-run evo_run.cpp progress.cpp replay.cpp)
-target_link_libraries(evo-run PRIVATE evo_kernels evo_sim CLI11::CLI11 spdlog::spdlog)
-
 # evo_sim: robot episodes (ODE worlds built from robot models, Elman controllers) and the worker pool
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)
 add_library(evo_sim STATIC sim/episode.cpp sim/walk_task.cpp sim/world.cpp sim/worker_pool.cpp)
 target_include_directories(evo_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(evo_sim PUBLIC evo_common evo_kernels PkgConfig::ODE)
+
+# evo_replay: re-simulating a champion file (evoctl replay, the service tests)
+add_library(evo_replay STATIC replay.cpp)
+target_include_directories(evo_replay PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(evo_replay PUBLIC evo_sim)
+
+# evo_progress: the one-line progress display (evo-run, evoctl watch)
+add_library(evo_progress STATIC progress.cpp)
+target_include_directories(evo_progress PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(evo_progress PUBLIC evo_common)
+
+# evo-run: runs one job in-process with the ES engine (no service), printing its progress.
+add_executable(evo-run evo_run.cpp)
+target_link_libraries(evo-run PRIVATE evo_kernels evo_sim evo_progress CLI11::CLI11 spdlog::spdlog)
+
+# evo_server: the job manager, its store and runs, and the gRPC service (evod and the service tests)
+find_package(gRPC CONFIG REQUIRED)
+add_library(evo_server STATIC
+  jobs/job_manager.cpp
+  jobs/job_runner.cpp
+  jobs/job_store.cpp
+  jobs/spec_convert.cpp
+  rpc/evo_service.cpp)
+target_include_directories(evo_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(evo_server PUBLIC evo_proto evo_sim evo_kernels evo_common spdlog::spdlog)
+
+# evod: the server
+add_executable(evod evod.cpp)
+target_link_libraries(evod PRIVATE evo_server gRPC::grpc++_reflection CLI11::CLI11)

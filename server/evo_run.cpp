@@ -2,10 +2,11 @@
 //
 //   evo-run --task rastrigin --dimensions 30 --generations 500 --champion best.json
 //   evo-run --task walk --robot humanoid --hidden 16 --episode-seconds 5 --generations 50
-//   evo-run --replay walker.json --trajectory walker.csv
+//   (a champion file replays with `evoctl replay FILE`)
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
+#include <chrono>
 #include <cstdio>
 #include <map>
 #include <string>
@@ -14,7 +15,6 @@
 #include "evo/champion.hpp"
 #include "evo/job_spec.hpp"
 #include "progress.hpp"
-#include "replay.hpp"
 #include "sim/walk_task.hpp"
 
 namespace {
@@ -24,20 +24,6 @@ int fail(const evo::Status& s) {
   return s.code() == evo::StatusCode::kInvalidArgument ? 2 : 1;
 }
 
-// Re-simulates a champion; exit 0 when it reproduces its recorded fitness bit for bit.
-int replay(const std::string& path, const std::string& trajectory) {
-  const auto champion = evo::read_champion(path);
-  if (!champion) return fail(champion.status());
-  const auto r = evo::replay_champion(*champion, trajectory);
-  if (!r) return fail(r.status());
-  std::printf("replay: %s from generation %lld: fitness %.9g, recorded %.9g: %s\n", champion->spec.task.c_str(),
-              static_cast<long long>(champion->generation), static_cast<double>(r->fitness),
-              static_cast<double>(champion->fitness), r->identical ? "identical" : "DIFFERENT");
-  if (r->frames > 0)
-    std::printf("trajectory: %lld frames written to %s\n", static_cast<long long>(r->frames), trajectory.c_str());
-  return r->identical ? 0 : 1;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -45,11 +31,9 @@ int main(int argc, char** argv) {
   std::string champion_path;
   int every = 10;
   bool verbose = false;
-  std::string replay_path;
-  std::string trajectory_path;
 
   CLI::App app{"Evolve one job in-process with the evo ES engine (backends: " + evo::es::compiled_backends() + ")"};
-  app.add_option("--task", spec.task, "sphere, rastrigin, rosenbrock, ackley, or walk")->capture_default_str();
+  app.add_option("--task", spec.task, "sphere, rastrigin, rosenbrock, ackley, walk, or goal")->capture_default_str();
   app.add_option("--dimensions", spec.dimensions, "genes per genome of an analytic task")->capture_default_str();
   app.add_option("--robot", spec.walk.robot, "walk: humanoid, quadruped, or a .robot file")->capture_default_str();
   app.add_option("--hidden", spec.walk.hidden, "walk: Elman hidden neurons")->capture_default_str();
@@ -81,18 +65,14 @@ int main(int argc, char** argv) {
   app.add_option("--champion", champion_path, "write the champion to this JSON file");
   app.add_option("--every", every, "print every N generations when not on a terminal")->capture_default_str();
   app.add_flag("--verbose", verbose, "log details (launch tuning, allocation)");
-  app.add_option("--replay", replay_path, "re-simulate this champion file instead of evolving; checks its fitness");
-  app.add_option("--trajectory", trajectory_path, "with --replay of a walk champion: write body poses (CSV)");
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(verbose ? spdlog::level::info : spdlog::level::warn);
-
-  if (!replay_path.empty()) return replay(replay_path, trajectory_path);
 
   auto model = evo::compile_job(spec);
   if (!model) return fail(model.status());
   // the walk task's physics runs on a worker pool that the engine calls for each evaluation
   std::unique_ptr<evo::sim::WalkEvaluator> walk;
-  if (model->kind == evo::TaskKind::kWalk) {
+  if (evo::is_robot_task(model->kind)) {
     auto created = evo::sim::WalkEvaluator::create(*model, spec.threads);
     if (!created) return fail(created.status());
     walk = std::move(*created);
@@ -107,16 +87,23 @@ int main(int argc, char** argv) {
               model->length, model->mu, model->lambda, static_cast<long long>(model->generations),
               static_cast<unsigned long long>(model->seed), e.backend(), e.device().c_str());
 
-  evo::ProgressLine progress(stdout, model->generations, every);
+  // the rate counts from before generation 0, whose evaluation is part of the run
+  evo::ProgressLine progress(stdout, every);
+  const auto start = std::chrono::steady_clock::now();
+  const auto numbers = [&](const evo::es::GenerationStats& s) {
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double rate = seconds > 0.0 ? static_cast<double>(s.generation) / seconds : 0.0;
+    return evo::Progress{s.generation, model->generations, static_cast<double>(s.best_ever), s.mean, s.std, rate};
+  };
   auto stats = e.start();
   if (!stats) return fail(stats.status());
   while (stats->generation < model->generations &&
          !(model->target_fitness && stats->best_ever >= *model->target_fitness)) {
     stats = e.step();
     if (!stats) return fail(stats.status());
-    progress.update(*stats);
+    progress.update(numbers(*stats));
   }
-  progress.finish(*stats);
+  progress.finish(numbers(*stats));
   if (walk) {
     const auto& t = walk->totals();
     std::printf("episodes: %lld, %lld fell, %lld blew up (fitness NaN), %lld physics steps\n",
@@ -131,8 +118,8 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "evo-run: no individual had a finite fitness; no champion written\n");
       return 1;
     }
-    const evo::ChampionRecord record{spec, e.backend(), snap->champion.generation, snap->champion.fitness,
-                                     snap->champion_genes};
+    const evo::ChampionRecord record{
+        spec, e.backend(), snap->champion.generation, snap->champion.fitness, snap->champion_genes, /*job_id=*/""};
     if (auto s = evo::write_champion(champion_path, record); !s.is_ok()) return fail(s);
     std::printf("champion: fitness %.9g from generation %lld written to %s\n",
                 static_cast<double>(snap->champion.fitness), static_cast<long long>(snap->champion.generation),

@@ -7,22 +7,21 @@
 
 namespace evo {
 
-ProgressLine::ProgressLine(std::FILE* out, std::int64_t budget, int every)
-    : out_(out),
-      budget_(budget),
-      every_(std::max(1, every)),
-      terminal_(isatty(fileno(out)) != 0),
-      start_(std::chrono::steady_clock::now()) {}
+ProgressLine::ProgressLine(std::FILE* out, int every)
+    : out_(out), every_(std::max(1, every)), terminal_(isatty(fileno(out)) != 0) {}
 
-std::string ProgressLine::format(const es::GenerationStats& s, std::int64_t budget, double rate) {
+std::string ProgressLine::format(const Progress& p) {
   constexpr int kBarWidth = 24;
-  const double done = budget > 0 ? std::clamp(static_cast<double>(s.generation) / budget, 0.0, 1.0) : 0.0;
+  const double done =
+      p.budget > 0 ? std::clamp(static_cast<double>(p.generation) / static_cast<double>(p.budget), 0.0, 1.0) : 0.0;
   const int filled = static_cast<int>(done * kBarWidth);
   std::string bar(static_cast<std::size_t>(filled), '#');
   bar.append(static_cast<std::size_t>(kBarWidth - filled), '-');
+  const double rate = p.generations_per_second > 0.0 ? p.generations_per_second : 0.0;
   std::string eta = "--:--";
   if (rate > 0.0) {
-    const auto left = static_cast<long long>(std::ceil(static_cast<double>(budget - s.generation) / rate));
+    const double left_generations = static_cast<double>(std::max<std::int64_t>(0, p.budget - p.generation));
+    const auto left = static_cast<long long>(std::ceil(left_generations / rate));
     char buf[32];
     std::snprintf(buf, sizeof buf, "%lld:%02lld", left / 60, left % 60);
     eta = buf;
@@ -30,29 +29,45 @@ std::string ProgressLine::format(const es::GenerationStats& s, std::int64_t budg
   char line[256];
   std::snprintf(line, sizeof line,
                 "gen %6lld/%lld [%s] %3.0f%%  best %-12.6g mean %-12.6g std %-10.4g %7.1f gen/s  ETA %s",
-                static_cast<long long>(s.generation), static_cast<long long>(budget), bar.c_str(), 100.0 * done,
-                static_cast<double>(s.best_ever), s.mean, s.std, rate, eta.c_str());
+                static_cast<long long>(p.generation), static_cast<long long>(p.budget), bar.c_str(), 100.0 * done,
+                p.best, p.mean, p.std, rate, eta.c_str());
   return line;
 }
 
-void ProgressLine::update(const es::GenerationStats& s) {
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-  const double rate = seconds > 0.0 ? static_cast<double>(s.generation) / seconds : 0.0;
+void ProgressLine::draw(const Progress& p, bool final_line) {
+  // on a terminal the line is redrawn in place (and cleared to its end, in case it got shorter)
+  std::fprintf(out_, "\r%s\033[K%s", format(p).c_str(), final_line ? "\n" : "");
+  shown_ = final_line ? std::nullopt : std::optional<Progress>(p);
+  if (final_line) last_printed_ = p.generation;
+}
+
+void ProgressLine::update(const Progress& p) {
   if (terminal_) {
-    std::fprintf(out_, "\r%s", format(s, budget_, rate).c_str());
-  } else if (s.generation % every_ == 0) {
-    std::fprintf(out_, "%s\n", format(s, budget_, rate).c_str());
+    draw(p, false);
+  } else if (p.generation % every_ == 0) {
+    std::fprintf(out_, "%s\n", format(p).c_str());
+    last_printed_ = p.generation;
   }
   std::fflush(out_);
 }
 
-void ProgressLine::finish(const es::GenerationStats& s) {
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-  const double rate = seconds > 0.0 ? static_cast<double>(s.generation) / seconds : 0.0;
+void ProgressLine::finish(const Progress& p) {
   if (terminal_) {
-    std::fprintf(out_, "\r%s\n", format(s, budget_, rate).c_str());
-  } else if (s.generation % every_ != 0) {  // not printed by update() yet
-    std::fprintf(out_, "%s\n", format(s, budget_, rate).c_str());
+    draw(p, true);
+  } else if (last_printed_ != p.generation) {  // not printed by update() yet
+    std::fprintf(out_, "%s\n", format(p).c_str());
+    last_printed_ = p.generation;
+  }
+  std::fflush(out_);
+}
+
+void ProgressLine::note(const std::string& text) {
+  if (terminal_ && shown_) {
+    // replace the in-place line by the note, then draw the progress again below it
+    std::fprintf(out_, "\r\033[K%s\n", text.c_str());
+    draw(*shown_, false);
+  } else {
+    std::fprintf(out_, "%s\n", text.c_str());
   }
   std::fflush(out_);
 }

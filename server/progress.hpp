@@ -1,35 +1,52 @@
 // A one-line progress display for a running job: bar toward the budget, fitness, rate, ETA.
+//
+// The display only shows numbers it is given; callers own the clock (evo-run measures its
+// own run, evoctl watch takes the job's running time from the server's reports).
 #pragma once
 
-#include <chrono>
 #include <cstdint>
 #include <cstdio>
+#include <limits>
+#include <optional>
 #include <string>
-
-#include "es/population.hpp"
 
 namespace evo {
 
-// Prints generation reports to a stream: redrawn in place on a terminal, one line per
+// The numbers of one progress line.
+struct Progress {
+  std::int64_t generation;        // last finished generation
+  std::int64_t budget;            // generations the budget allows
+  double best;                    // best fitness ever (NaN before any finite one)
+  double mean;                    // mean finite parent fitness
+  double std;                     // its population standard deviation
+  double generations_per_second;  // <= 0: unknown (no ETA shown)
+};
+
+// Prints progress lines to a stream: redrawn in place on a terminal, one line per
 // `every` generations otherwise (logs, CI).
 class ProgressLine {
  public:
-  ProgressLine(std::FILE* out, std::int64_t budget, int every);
+  ProgressLine(std::FILE* out, int every);
 
-  // Shows the report of a finished generation.
-  void update(const es::GenerationStats& s);
-  // Ends the display with the final report on its own line.
-  void finish(const es::GenerationStats& s);
+  // Shows the progress after a finished generation.
+  void update(const Progress& p);
+  // Ends the display with the final progress on its own line (unless that line was printed already).
+  void finish(const Progress& p);
+  // Prints `text` on a line of its own, above the progress line on a terminal.
+  void note(const std::string& text);
 
-  // The text of one report (also used by tests).
-  static std::string format(const es::GenerationStats& s, std::int64_t budget, double generations_per_second);
+  // The text of one progress line (also used by tests).
+  static std::string format(const Progress& p);
 
  private:
+  void draw(const Progress& p, bool final_line);
+
   std::FILE* out_;
-  std::int64_t budget_;
   int every_;
   bool terminal_;
-  std::chrono::steady_clock::time_point start_;
+  std::optional<Progress> shown_;  // what the in-place line shows now (terminal only)
+  // generation of the last line written out in full
+  std::int64_t last_printed_ = std::numeric_limits<std::int64_t>::min();
 };
 
 }  // namespace evo

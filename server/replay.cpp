@@ -12,9 +12,9 @@ namespace {
 
 bool same_bits(float a, float b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
-// Runs the walk episode again, writing one CSV row per body per frame when `out` is set.
-Expected<sim::EpisodeResult> replay_walk(const JobModel& m, const std::vector<float>& genes, std::FILE* out,
-                                         std::int64_t& frames) {
+// Runs the robot's episodes again (one per goal trial), writing one CSV row per body per frame
+// of the first episode when `out` is set; returns the fitness.
+Expected<float> replay_robot(const JobModel& m, const std::vector<float>& genes, std::FILE* out, std::int64_t& frames) {
   EVO_RETURN_IF_ERROR(sim::init_ode_process());
   sim::ThreadPhysics physics;
   EVO_RETURN_IF_ERROR(physics.status());
@@ -35,7 +35,19 @@ Expected<sim::EpisodeResult> replay_walk(const JobModel& m, const std::vector<fl
       ++frames;
     };
   }
-  return sim::run_walk_episode(*world, m.controller, genes.data(), walk, scratch, nullptr, observe);
+  if (m.kind == TaskKind::kWalk) {
+    auto r = sim::run_walk_episode(*world, m.controller, genes.data(), walk, scratch, nullptr, nullptr, observe);
+    if (!r) return r.status();
+    return r->fitness;
+  }
+  std::vector<float> trials;
+  for (const Destination& d : m.destinations) {
+    auto r = sim::run_walk_episode(*world, m.controller, genes.data(), walk, scratch, &d, nullptr,
+                                   trials.empty() ? observe : sim::StepObserver{});
+    if (!r) return r.status();
+    trials.push_back(r->fitness);
+  }
+  return sim::mean_over_trials(trials.data(), static_cast<int>(trials.size()));
 }
 
 }  // namespace
@@ -55,7 +67,7 @@ Expected<ReplayResult> replay_champion(const ChampionRecord& champion, const std
       out = std::fopen(tmp.c_str(), "w");
       if (out == nullptr) return unavailable("cannot create " + tmp + ": " + std::strerror(errno));
     }
-    auto episode = replay_walk(*model, champion.genes, out, r.frames);
+    auto episode = replay_robot(*model, champion.genes, out, r.frames);
     if (out != nullptr) {
       const bool written = std::fflush(out) == 0 && std::fclose(out) == 0;
       if (!episode || !written || std::rename(tmp.c_str(), trajectory_path.c_str()) != 0) {
@@ -64,7 +76,7 @@ Expected<ReplayResult> replay_champion(const ChampionRecord& champion, const std
       }
     }
     if (!episode) return episode.status();
-    r.fitness = episode->fitness;
+    r.fitness = *episode;
   }
   r.identical = same_bits(r.fitness, champion.fitness);
   return r;

@@ -22,8 +22,8 @@ struct ReplayResult {
   std::int64_t frames;  // trajectory frames written (0 without a trajectory or for analytic tasks)
 };
 
-// Re-evaluates the champion's genome on its job's task; a walk champion's trajectory goes to
-// `trajectory_path` (written atomically) unless it is empty.
+// Re-evaluates the champion's genome on its job's task; a walk or goal champion's trajectory (of
+// the goal task's first trial) goes to `trajectory_path` (written atomically) unless it is empty.
 Expected<ReplayResult> replay_champion(const ChampionRecord& champion, const std::string& trajectory_path);
 
 }  // namespace evo

@@ -18,15 +18,24 @@ evo_add_test(common_test
 target_compile_definitions(common_test PRIVATE EVO_ROBOTS_DIR="${PROJECT_SOURCE_DIR}/server/robots")
 evo_add_test(kernels_test
   kernels/analytic_test.cpp
+  kernels/checkpoint_test.cpp
   kernels/convergence_test.cpp
   kernels/elman_test.cpp
   kernels/engine_test.cpp
   kernels/operators_test.cpp)
 evo_add_test(server_test server/evo_run_test.cpp)
-target_compile_definitions(server_test PRIVATE EVO_RUN_PATH="$<TARGET_FILE:evo-run>")
-add_dependencies(server_test evo-run)
+target_compile_definitions(server_test PRIVATE EVO_RUN_PATH="$<TARGET_FILE:evo-run>" EVOCTL_PATH="$<TARGET_FILE:evoctl>")
+add_dependencies(server_test evo-run evoctl)
+evo_add_test(evod_test server/evod_test.cpp)
+target_link_libraries(evod_test PRIVATE evo_server evo_replay)
+target_compile_definitions(evod_test PRIVATE EVOD_PATH="$<TARGET_FILE:evod>")
+add_dependencies(evod_test evod)
 evo_add_test(sim_test server/episode_test.cpp server/walk_task_test.cpp server/world_test.cpp)
 target_link_libraries(sim_test PRIVATE evo_sim)
+evo_add_test(client_test client/evoctl_evod_test.cpp client/evoctl_test.cpp)
+target_link_libraries(client_test PRIVATE evo_client)
+target_compile_definitions(client_test PRIVATE EVOD_PATH="$<TARGET_FILE:evod>" EVOCTL_PATH="$<TARGET_FILE:evoctl>")
+add_dependencies(client_test evod evoctl)
 if(EVO_HAVE_CUDA)
   evo_add_test(kernels_cuda_test kernels/elman_cuda_test.cpp kernels/engine_cuda_test.cpp)
   target_link_libraries(kernels_cuda_test PRIVATE CUDA::cudart_static)

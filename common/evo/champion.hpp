@@ -1,9 +1,14 @@
 // The champion file: a self-describing JSON record of the best genome of a job.
 //
-//   {"format": "evo.champion", "version": 1, "evo_version": "0.1.0",
-//    "task": "sphere", "dimensions": 30, "lower": -5.12, "upper": 5.12,
-//    "es": {...the job's EsParams...}, "seed": 1, "backend": "cuda",
-//    "generation": 87, "fitness": -0.0123, "genes": [30 numbers]}
+//   {"format": "evo.champion", "version": 1,
+//    "provenance": {"evo_version": "0.1.0", "job_id": "job-000042"},   (job_id empty outside evod)
+//    "job": {"task": "walk", "walk": {"robot": "humanoid", "robot_file": "", ...}, "es": {...},
+//            "seed": 1, ...the whole JobSpec...},
+//    "robot": "humanoid", "controller": {"network": "elman", "inputs": 41, "hidden": 16, "outputs": 15},
+//    "backend": "cpu", "generation": 87, "fitness": 1.234, "genes": [...]}
+//
+// "robot" and "controller" (walk jobs only) describe the genome for readers; an uploaded robot's
+// description travels in job.walk.robot_file, so the file needs nothing else to be replayed.
 //
 // Numbers are written with enough digits to read back the same float bits.
 #pragma once
@@ -26,7 +31,14 @@ struct ChampionRecord {
   std::int64_t generation;  // generation in which the genome was bred
   float fitness;            // its fitness on the job's task
   std::vector<float> genes;
+  std::string job_id;  // the evod job that produced it; empty outside evod
 };
+
+// The file's text.
+std::string format_champion(const ChampionRecord& record);
+
+// Parses a champion file's text; `source` names it in errors.
+Expected<ChampionRecord> parse_champion(const std::string& text, const std::string& source);
 
 // Writes `record` to `path` atomically (temporary file, fsync, rename).
 Status write_champion(const std::string& path, const ChampionRecord& record);

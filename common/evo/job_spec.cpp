@@ -4,6 +4,8 @@
 #include <cstdio>
 #include <string>
 
+#include "evo/rng.hpp"
+
 namespace evo {
 namespace {
 
@@ -26,9 +28,11 @@ std::uint64_t probability_threshold(float p) {
 constexpr double kWalkWeightBound = 1.0;
 
 // Loads the robot and sizes the controller to it.
-Status compile_walk(const WalkSpec& w, JobModel& m) {
+Status compile_walk(const WalkSpec& w, bool goal, JobModel& m) {
   const bool is_path = w.robot.find('/') != std::string::npos || w.robot.ends_with(".robot");
-  auto robot = is_path ? load_robot(w.robot) : builtin_robot(w.robot);
+  auto robot = !w.robot_file.empty() ? parse_robot(w.robot_file, "walk.robot_file")
+               : is_path             ? load_robot(w.robot)
+                                     : builtin_robot(w.robot);
   if (!robot) return robot.status();
   if (w.hidden < 1 || w.hidden > kMaxHidden) {
     return out_of_range("walk.hidden", w.hidden, "in [1, " + std::to_string(kMaxHidden) + "]");
@@ -44,12 +48,46 @@ Status compile_walk(const WalkSpec& w, JobModel& m) {
   }
   m.kind = TaskKind::kWalk;
   m.controller = {robot->sensor_count(), w.hidden, robot->actuator_count()};
+  if (goal) {
+    m.kind = TaskKind::kGoal;
+    m.controller.inputs += kGoalSensors;
+  }
   if (m.controller.genome_length() > kMaxDimensions) {
     return out_of_range("walk.hidden", w.hidden,
                         "small enough that the genome has at most " + std::to_string(kMaxDimensions) + " genes");
   }
   m.length = static_cast<int>(m.controller.genome_length());
   m.robot = std::make_shared<const RobotModel>(std::move(*robot));
+  return Status::ok();
+}
+
+// One destination per trial, uniform in the ring by rejection from the square around it (no
+// trigonometry, so every compiler draws the same points).
+Status compile_goal(const GoalSpec& g, std::uint64_t seed, JobModel& m) {
+  if (g.trials < 1 || g.trials > kMaxGoalTrials) {
+    return out_of_range("goal.trials", g.trials, "in [1, " + std::to_string(kMaxGoalTrials) + "]");
+  }
+  if (!(g.min_distance >= 0.0f && g.min_distance <= kMaxGoalDistance)) {
+    return out_of_range("goal.min_distance", g.min_distance, "in [0, 100] m");
+  }
+  if (!(g.max_distance > 0.0f && g.max_distance <= kMaxGoalDistance && g.max_distance >= g.min_distance)) {
+    return out_of_range("goal.max_distance", g.max_distance,
+                        "in (0, 100] m and at least goal.min_distance = " + str(g.min_distance));
+  }
+  const double lo = static_cast<double>(g.min_distance) * g.min_distance;
+  const double hi = static_cast<double>(g.max_distance) * g.max_distance;
+  for (int t = 0; t < g.trials; ++t) {
+    for (std::uint32_t attempt = 0;; ++attempt) {
+      const Draw d = philox_draw(seed, 0, static_cast<std::uint32_t>(t), 0, Purpose::kGoal, attempt);
+      const double x = (2.0 * unit_float(d.w[0]) - 1.0) * g.max_distance;
+      const double y = (2.0 * unit_float(d.w[1]) - 1.0) * g.max_distance;
+      const double r2 = x * x + y * y;
+      if (r2 >= lo && r2 <= hi && r2 > 0.0) {
+        m.destinations.push_back({x, y});
+        break;
+      }
+    }
+  }
   return Status::ok();
 }
 
@@ -64,13 +102,15 @@ Expected<JobModel> compile_job(const JobSpec& spec) {
   JobModel m{};
   m.spec = spec;
 
-  if (spec.task == "walk") {
-    EVO_RETURN_IF_ERROR(compile_walk(spec.walk, m));
+  if (spec.task == "walk" || spec.task == "goal") {
+    EVO_RETURN_IF_ERROR(compile_walk(spec.walk, spec.task == "goal", m));
+    if (spec.task == "goal") EVO_RETURN_IF_ERROR(compile_goal(spec.goal, spec.seed, m));
   } else {
     const auto task = analytic_function_from_name(spec.task);
     if (!task) {
-      return invalid_argument("task = \"" + spec.task +
-                              "\" is not a known task: must be one of sphere, rastrigin, rosenbrock, ackley, walk");
+      return invalid_argument(
+          "task = \"" + spec.task +
+          "\" is not a known task: must be one of sphere, rastrigin, rosenbrock, ackley, walk, goal");
     }
     m.kind = TaskKind::kAnalytic;
     m.task = *task;
@@ -105,7 +145,7 @@ Expected<JobModel> compile_job(const JobSpec& spec) {
   m.elite_count = static_cast<int>(std::floor(static_cast<double>(es.elite_fraction) * m.mu));
   m.shaping = es.shaping;
 
-  const double box = m.kind == TaskKind::kWalk ? kWalkWeightBound : analytic_default_bound(m.task);
+  const double box = is_robot_task(m.kind) ? kWalkWeightBound : analytic_default_bound(m.task);
   m.lower = spec.lower.value_or(static_cast<float>(-box));
   m.upper = spec.upper.value_or(static_cast<float>(box));
   if (!(std::fabs(m.lower) <= kMaxBound)) return out_of_range("lower", m.lower, "finite and in [-1e18, 1e18]");
@@ -122,14 +162,18 @@ Expected<JobModel> compile_job(const JobSpec& spec) {
   }
 
   if (spec.generations < 1 || spec.generations > kMaxGenerations) {
-    return out_of_range("generations", static_cast<double>(spec.generations),
+    return out_of_range("budget.generations", static_cast<double>(spec.generations),
                         "in [1, " + std::to_string(kMaxGenerations) + "]");
   }
   m.generations = spec.generations;
   if (spec.target_fitness && !std::isfinite(*spec.target_fitness)) {
-    return out_of_range("target_fitness", *spec.target_fitness, "finite");
+    return out_of_range("budget.target_fitness", *spec.target_fitness, "finite");
   }
   m.target_fitness = spec.target_fitness;
+  if (spec.max_seconds && !(*spec.max_seconds > 0.0 && *spec.max_seconds <= kMaxBudgetSeconds)) {
+    return out_of_range("budget.max_seconds", *spec.max_seconds, "in (0, 1e9] s");
+  }
+  m.max_seconds = spec.max_seconds;
   m.seed = spec.seed;
   m.backend = spec.backend;
   if (spec.threads < 0 || spec.threads > kMaxThreads) {

@@ -5,10 +5,10 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
-
-#include <memory>
+#include <vector>
 
 #include "evo/analytic.hpp"
 #include "evo/elman.hpp"
@@ -50,17 +50,29 @@ struct EsParams {
 // The walk task: an Elman controller drives a robot; fitness is the forward distance.
 struct WalkSpec {
   std::string robot = "humanoid";     // a built-in robot (humanoid, quadruped) or a .robot file path
+  std::string robot_file;             // or the text of a robot file (docs/ROBOTS.md); used when not empty
   int hidden = 16;                    // Elman hidden (and context) neurons
   float seconds = 10.0f;              // simulated episode length, s
   int control_every = 2;              // physics steps per controller step
   float fall_height_fraction = 0.5f;  // fallen when the torso is below this x its initial height
 };
 
+// The goal task: walk toward a destination that only the controller's goal sensors reveal.
+// Destinations are drawn from the job seed, one per trial, uniformly in the ring of radii
+// [min_distance, max_distance] around the start; fitness is the mean over trials of the
+// fraction of the initial distance closed (1: the torso ended on the destination).
+struct GoalSpec {
+  int trials = 1;             // episodes per individual, each toward its own destination
+  float min_distance = 2.0f;  // m from the start
+  float max_distance = 5.0f;  // m from the start
+};
+
 // Everything a user chooses about a job.
 struct JobSpec {
-  std::string task = "sphere";  // sphere, rastrigin, rosenbrock, ackley, or walk
+  std::string task = "sphere";  // sphere, rastrigin, rosenbrock, ackley, walk, or goal
   int dimensions = 30;          // genome length L of an analytic task (walk: set by the network)
-  WalkSpec walk;                // the walk task's settings
+  WalkSpec walk;                // the robot, controller and episode of the walk and goal tasks
+  GoalSpec goal;                // the goal task's destinations
   std::optional<float> lower;   // gene bounds; unset: the task's customary box
   std::optional<float> upper;
   InitDistribution init = InitDistribution::kUniform;
@@ -68,6 +80,7 @@ struct JobSpec {
   EsParams es;
   std::int64_t generations = 100;       // budget: stop after this many generations
   std::optional<float> target_fitness;  // budget: stop once the best fitness reaches this
+  std::optional<double> max_seconds;    // budget: stop after this much running time, s
   std::uint64_t seed = 1;
   Backend backend = Backend::kAuto;
   int threads = 0;  // CPU backend worker threads; 0: one per core
@@ -85,16 +98,36 @@ inline constexpr int kRowAlignFloats = 32;
 
 inline constexpr int kMaxHidden = 8192;
 inline constexpr float kMaxEpisodeSeconds = 3600.0f;
+inline constexpr double kMaxBudgetSeconds = 1e9;
+
+inline constexpr int kMaxGoalTrials = 64;
+inline constexpr float kMaxGoalDistance = 100.0f;  // m
+// Controller inputs the goal task adds after the robot's sensors: the unit vector toward the
+// destination in the torso's horizontal frame (forward, left) and its distance, m.
+inline constexpr int kGoalSensors = 3;
 
 // What a job's fitness measures.
-enum class TaskKind { kAnalytic, kWalk };
+enum class TaskKind {
+  kAnalytic,  // an analytic function of the genome
+  kWalk,      // forward distance walked by a robot under an Elman controller
+  kGoal,      // progress of such a robot toward sensed destinations
+};
+
+// Whether the task runs robot episodes (the physics workers evaluate it).
+inline bool is_robot_task(TaskKind k) { return k == TaskKind::kWalk || k == TaskKind::kGoal; }
+
+// A goal task's destination, relative to the torso's starting position, m (z is up).
+struct Destination {
+  double x, y;
+};
 
 // A validated job: sizes derived, probabilities turned into integer thresholds.
 struct JobModel {
   TaskKind kind;
   AnalyticFunction task;                    // kAnalytic only
-  std::shared_ptr<const RobotModel> robot;  // kWalk only
-  ElmanShape controller;                    // kWalk only: sensors -> hidden -> actuators
+  std::shared_ptr<const RobotModel> robot;  // robot tasks only
+  ElmanShape controller;                    // robot tasks only: sensors (+ goal sensors) -> hidden -> actuators
+  std::vector<Destination> destinations;    // kGoal only: one per trial
   int mu;                                   // parents
   int lambda;                               // offspring per generation
   int length;                               // genes per genome, L
@@ -110,6 +143,7 @@ struct JobModel {
   Shaping shaping;
   std::int64_t generations;
   std::optional<float> target_fitness;
+  std::optional<double> max_seconds;
   std::uint64_t seed;
   Backend backend;
   int threads;

@@ -23,6 +23,7 @@ enum class Purpose : std::uint32_t {
   kMutateGate = 5,    // who = offspring, index = gene / 4
   kMutateNormal = 6,  // who = offspring, index = gene
   kReplace = 7,       // who = roulette draw of the replacement, index 0
+  kGoal = 8,          // who = trial, index 0: the goal task's destination (generation 0)
 };
 
 // Four 32-bit words: the draw at (seed; generation, who, index, purpose + attempt).

@@ -4,7 +4,10 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstring>
+#include <string>
 #include <utility>
+#include <vector>
 
 #include "es/breed.hpp"
 #include "es/host_state.hpp"
@@ -50,7 +53,168 @@ Snapshot make_snapshot(const EsConstants& c, std::int64_t generation, const Popu
   s.champion = *host.champion;
   if (s.champion.slot >= 0) s.champion_genes.assign(row(s.champion.slot), row(s.champion.slot) + c.length);
   s.stats = *host.stats;
+
+  // the rows nobody holds, so that a restored engine has every row as it was
+  std::vector<char> held(static_cast<std::size_t>(c.slots), 0);
+  for (int i = 0; i < c.mu; ++i) held[host.parent_slot[i]] = 1;
+  for (int j = 0; j < c.lambda; ++j) held[host.offspring_slot[j]] = 1;
+  if (s.champion.slot >= 0) held[s.champion.slot] = 1;
+  for (int r = 0; r < c.slots; ++r) {
+    if (held[r]) continue;
+    s.spare_slot.push_back(r);
+    s.spare_genes.insert(s.spare_genes.end(), row(r), row(r) + c.length);
+  }
   return s;
+}
+
+namespace {
+
+Status snapshot_error(const std::string& what) { return invalid_argument("snapshot: " + what); }
+
+Status check_size(const char* field, std::size_t have, std::uint64_t want, const char* limit) {
+  if (have == want) return Status::ok();
+  return snapshot_error(std::string(field) + " has " + std::to_string(have) + " values, the job needs " + limit +
+                        " = " + std::to_string(want));
+}
+
+Status check_slot(const EsConstants& c, const char* field, std::size_t i, std::int32_t slot) {
+  if (slot >= 0 && slot < c.slots) return Status::ok();
+  return snapshot_error(std::string(field) + "[" + std::to_string(i) + "] = " + std::to_string(slot) +
+                        " is not a row of this job: must be in [0, slots = " + std::to_string(c.slots) + ")");
+}
+
+template <class T>
+Status check_slots(const EsConstants& c, const char* field, const std::vector<T>& slots) {
+  for (std::size_t i = 0; i < slots.size(); ++i) EVO_RETURN_IF_ERROR(check_slot(c, field, i, slots[i]));
+  return Status::ok();
+}
+
+}  // namespace
+
+Status check_snapshot(const EsConstants& c, const Snapshot& s) {
+  const auto mu = static_cast<std::uint64_t>(c.mu);
+  const auto lambda = static_cast<std::uint64_t>(c.lambda);
+  const auto length = static_cast<std::uint64_t>(c.length);
+  const auto L = static_cast<std::size_t>(c.length);
+
+  // sizes
+  EVO_RETURN_IF_ERROR(check_size("parent_slot", s.parent_slot.size(), mu, "mu"));
+  EVO_RETURN_IF_ERROR(check_size("parent_fitness", s.parent_fitness.size(), mu, "mu"));
+  EVO_RETURN_IF_ERROR(check_size("parent_genes", s.parent_genes.size(), mu * length, "mu x L"));
+  EVO_RETURN_IF_ERROR(check_size("plan_a", s.plan_a.size(), lambda, "lambda"));
+  EVO_RETURN_IF_ERROR(check_size("plan_b", s.plan_b.size(), lambda, "lambda"));
+  EVO_RETURN_IF_ERROR(check_size("plan_cut", s.plan_cut.size(), lambda, "lambda"));
+  EVO_RETURN_IF_ERROR(check_size("offspring_slot", s.offspring_slot.size(), lambda, "lambda"));
+  EVO_RETURN_IF_ERROR(check_size("offspring_fitness", s.offspring_fitness.size(), lambda, "lambda"));
+  EVO_RETURN_IF_ERROR(check_size("offspring_genes", s.offspring_genes.size(), lambda * length, "lambda x L"));
+  if (s.champion.slot >= 0) {
+    EVO_RETURN_IF_ERROR(check_size("champion_genes", s.champion_genes.size(), length, "L"));
+  } else if (!s.champion_genes.empty()) {
+    return snapshot_error("champion_genes has " + std::to_string(s.champion_genes.size()) +
+                          " values, but champion.slot = -1 (no champion yet) needs none");
+  }
+  EVO_RETURN_IF_ERROR(
+      check_size("spare_genes", s.spare_genes.size(), s.spare_slot.size() * length, "spare_slot entries x L"));
+
+  // generation and the values that index
+  if (s.generation < 0 || s.generation > kMaxGenerations) {
+    return snapshot_error("generation = " + std::to_string(s.generation) + " is not in [0, " +
+                          std::to_string(kMaxGenerations) + "]");
+  }
+  if (s.stats.generation != s.generation) {
+    return snapshot_error("stats.generation = " + std::to_string(s.stats.generation) +
+                          " is not the snapshot's generation = " + std::to_string(s.generation));
+  }
+  if (s.champion.slot < -1 || s.champion.slot >= c.slots) {
+    return snapshot_error("champion.slot = " + std::to_string(s.champion.slot) +
+                          " is not in [-1, slots = " + std::to_string(c.slots) + ")");
+  }
+  EVO_RETURN_IF_ERROR(check_slots(c, "parent_slot", s.parent_slot));
+  EVO_RETURN_IF_ERROR(check_slots(c, "plan_a", s.plan_a));
+  EVO_RETURN_IF_ERROR(check_slots(c, "plan_b", s.plan_b));
+  EVO_RETURN_IF_ERROR(check_slots(c, "offspring_slot", s.offspring_slot));
+  EVO_RETURN_IF_ERROR(check_slots(c, "spare_slot", s.spare_slot));
+  for (std::size_t j = 0; j < s.plan_cut.size(); ++j) {
+    if (s.plan_cut[j] < 1 || s.plan_cut[j] > c.length) {
+      return snapshot_error("plan_cut[" + std::to_string(j) + "] = " + std::to_string(s.plan_cut[j]) +
+                            " is not in [1, L = " + std::to_string(c.length) + "]");
+    }
+  }
+
+  // rows: parents (and the champion) may share one if their genes agree; offspring and
+  // spare rows are nobody else's; every row is somebody's
+  enum Holder : char { kNobody, kParent, kChampion, kOffspring, kSpare };
+  std::vector<char> holder(static_cast<std::size_t>(c.slots), kNobody);
+  std::vector<const float*> genes_of(static_cast<std::size_t>(c.slots), nullptr);
+  const auto hold_shared = [&](const std::string& who, std::int32_t row, const float* genes, Holder h) -> Status {
+    if (genes_of[row] && !std::equal(genes, genes + L, genes_of[row],
+                                     [](float a, float b) { return std::memcmp(&a, &b, sizeof a) == 0; })) {
+      return snapshot_error(who + " shares row " + std::to_string(row) + " with a parent, but their genes differ");
+    }
+    if (!genes_of[row]) genes_of[row] = genes;
+    if (holder[row] == kNobody) holder[row] = h;
+    return Status::ok();
+  };
+  for (std::size_t i = 0; i < s.parent_slot.size(); ++i) {
+    EVO_RETURN_IF_ERROR(
+        hold_shared("parent " + std::to_string(i), s.parent_slot[i], s.parent_genes.data() + i * L, kParent));
+  }
+  if (s.champion.slot >= 0) {
+    EVO_RETURN_IF_ERROR(hold_shared("the champion", s.champion.slot, s.champion_genes.data(), kChampion));
+  }
+  for (std::size_t j = 0; j < s.plan_a.size(); ++j) {
+    for (const auto& [field, row] : {std::pair{"plan_a", s.plan_a[j]}, std::pair{"plan_b", s.plan_b[j]}}) {
+      if (holder[row] != kParent) {
+        return snapshot_error(std::string(field) + "[" + std::to_string(j) + "] = " + std::to_string(row) +
+                              " is not a parent's row");
+      }
+    }
+  }
+  const auto hold_alone = [&](const char* field, std::size_t i, std::int32_t row, Holder h) -> Status {
+    if (holder[row] != kNobody) {
+      return snapshot_error(std::string(field) + "[" + std::to_string(i) + "] = " + std::to_string(row) +
+                            " is a row already held by a parent, the champion or another offspring or spare row");
+    }
+    holder[row] = h;
+    return Status::ok();
+  };
+  for (std::size_t j = 0; j < s.offspring_slot.size(); ++j) {
+    EVO_RETURN_IF_ERROR(hold_alone("offspring_slot", j, s.offspring_slot[j], kOffspring));
+  }
+  for (std::size_t i = 0; i < s.spare_slot.size(); ++i) {
+    EVO_RETURN_IF_ERROR(hold_alone("spare_slot", i, s.spare_slot[i], kSpare));
+  }
+  for (int r = 0; r < c.slots; ++r) {
+    if (holder[r] == kNobody) {
+      return snapshot_error("row " + std::to_string(r) +
+                            " is held by no parent, offspring or the champion and is missing from spare_slot");
+    }
+  }
+  return Status::ok();
+}
+
+void apply_snapshot(const EsConstants& c, const Snapshot& s, PopulationView& host) {
+  const auto L = static_cast<std::size_t>(c.length);
+  const auto put_row = [&](std::int32_t slot, const float* genes) {
+    float* row = host.genes + static_cast<std::size_t>(slot) * c.row_stride;
+    std::copy(genes, genes + L, row);
+    std::fill(row + L, row + c.row_stride, 0.0f);
+  };
+  std::copy(s.parent_slot.begin(), s.parent_slot.end(), host.parent_slot);
+  std::copy(s.parent_fitness.begin(), s.parent_fitness.end(), host.parent_fitness);
+  std::copy(s.plan_a.begin(), s.plan_a.end(), host.plan_a);
+  std::copy(s.plan_b.begin(), s.plan_b.end(), host.plan_b);
+  std::copy(s.plan_cut.begin(), s.plan_cut.end(), host.plan_cut);
+  std::copy(s.offspring_slot.begin(), s.offspring_slot.end(), host.offspring_slot);
+  std::copy(s.offspring_fitness.begin(), s.offspring_fitness.end(), host.offspring_fitness);
+  for (std::size_t i = 0; i < s.parent_slot.size(); ++i) put_row(s.parent_slot[i], s.parent_genes.data() + i * L);
+  for (std::size_t j = 0; j < s.offspring_slot.size(); ++j) {
+    put_row(s.offspring_slot[j], s.offspring_genes.data() + j * L);
+  }
+  if (s.champion.slot >= 0) put_row(s.champion.slot, s.champion_genes.data());
+  for (std::size_t i = 0; i < s.spare_slot.size(); ++i) put_row(s.spare_slot[i], s.spare_genes.data() + i * L);
+  *host.champion = s.champion;
+  *host.stats = s.stats;
 }
 
 namespace {
@@ -94,6 +258,13 @@ class CpuEngine final : public Engine {
 
   Expected<Snapshot> snapshot() override { return make_snapshot(c_, generation_, state_.view); }
 
+  Status restore(const Snapshot& s) override {
+    EVO_RETURN_IF_ERROR(check_snapshot(c_, s));
+    apply_snapshot(c_, s, state_.view);
+    generation_ = s.generation;
+    return Status::ok();
+  }
+
  private:
   Status evaluate_rows(int count) {
     const tasks::GenomeBatch batch{state_.view.genes, c_.row_stride, c_.length, state_.view.offspring_slot, count};
@@ -126,14 +297,15 @@ Expected<std::unique_ptr<Engine>> make_cpu_engine(const JobModel& m, HostEvaluat
 }
 
 Expected<std::unique_ptr<Engine>> make_engine(const JobModel& m, const LaunchShape& shape, HostEvaluator* evaluator) {
-  if (m.kind == TaskKind::kWalk) {
+  if (is_robot_task(m.kind)) {
     if (evaluator == nullptr) {
-      return Status{StatusCode::kFailedPrecondition, "the walk task needs a physics evaluator (server/sim)"};
+      return Status{StatusCode::kFailedPrecondition,
+                    "the " + m.spec.task + " task needs a physics evaluator (server/sim)"};
     }
     if (m.backend == Backend::kCuda) {
-      return unavailable(
-          "backend = cuda is not available for task = walk in this version: its batched GPU controller loop is "
-          "still to come; use backend = cpu or auto");
+      return unavailable("backend = cuda is not available for task = " + m.spec.task +
+                         " in this version: its batched GPU controller loop is "
+                         "still to come; use backend = cpu or auto");
     }
     return make_cpu_engine(m, evaluator);
   }

@@ -28,6 +28,8 @@ struct LaunchShape {
 };
 
 // The full state of a population in logical order, copied to the host (tests, checkpoints).
+// Every row of the genome matrix is in it once at least: the parents', the champion's,
+// the offspring's and the spare ones (padding past L is always 0 and not stored).
 struct Snapshot {
   std::int64_t generation = 0;
   std::vector<std::int32_t> parent_slot;                               // [mu]
@@ -39,6 +41,10 @@ struct Snapshot {
   Champion champion{};
   std::vector<float> champion_genes;  // [L], empty before a finite fitness
   GenerationStats stats{};
+  // rows held by no parent, offspring slot or the champion, ascending: stale genomes that a
+  // later replacement can hand to offspring, whose rows snapshots show before breeding
+  std::vector<std::int32_t> spare_slot;  // [spare]
+  std::vector<float> spare_genes;        // [spare x L], row spare_slot[i] at i * L
 };
 
 // Evaluates genomes held in host memory for a task this library does not know (the
@@ -76,6 +82,11 @@ class Engine {
 
   // A host copy of the whole state.
   virtual Expected<Snapshot> snapshot() = 0;
+  // Replaces the whole state with a snapshot taken after start() or tell() by an engine of
+  // the same job, on either backend; ask / evaluate / tell then continue exactly as there.
+  // Refuses (invalid_argument, naming the field, its value and the limit) a snapshot of
+  // other sizes or with inconsistent rows, leaving the state as it was.
+  virtual Status restore(const Snapshot& s) = 0;
 };
 
 // The engine for a compiled job on the backend it asks for (auto: CUDA when usable;
@@ -95,6 +106,15 @@ std::uint64_t state_bytes(const EsConstants& c);
 
 // Builds the snapshot from host copies of the state arrays.
 Snapshot make_snapshot(const EsConstants& c, std::int64_t generation, const PopulationView& host);
+
+// Whether `s` can be the state of a job with constants `c`: array sizes, slot numbers in
+// [0, slots), every row held once by offspring or spare and consistently by parents.
+Status check_snapshot(const EsConstants& c, const Snapshot& s);
+
+// Writes a checked snapshot into host arrays laid out as a PopulationView (the inverse of
+// make_snapshot): parents, plans, offspring slots and fitness, champion, stats, and every
+// genome row with its padding zeroed.
+void apply_snapshot(const EsConstants& c, const Snapshot& s, PopulationView& host);
 
 // Engines of each backend (make_engine picks one).
 Expected<std::unique_ptr<Engine>> make_cpu_engine(const JobModel& m, HostEvaluator* evaluator);

@@ -106,6 +106,7 @@ class CudaEngine final : public Engine {
     EVO_CUDA_RETURN_IF_ERROR(cudaMalloc(&arena_, counter.used()));
     Carver carver(static_cast<char*>(arena_));
     lay_out(c_, carver, view_, replace_.sort_scratch, replace_.sort_scratch_bytes);
+    state_bytes_ = static_cast<std::size_t>(static_cast<char*>(replace_.sort_scratch) - static_cast<char*>(arena_));
     EVO_RETURN_IF_ERROR(prepare_replace_cuda(c_, replace_));
     EVO_CUDA_RETURN_IF_ERROR(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking));
     EVO_CUDA_RETURN_IF_ERROR(cudaMallocHost(&h_stats_, sizeof(GenerationStats)));
@@ -174,6 +175,25 @@ class CudaEngine final : public Engine {
     return make_snapshot(c_, generation_, h);
   }
 
+  Status restore(const Snapshot& s) override {
+    EVO_RETURN_IF_ERROR(check_snapshot(c_, s));
+    // a host image of the arena up to the sort scratch, laid out as on the device (the
+    // scratch arrays are written before they are read, so zeros do for them)
+    std::vector<char> image(state_bytes_, 0);
+    Carver host_carver(image.data());
+    PopulationView h{};
+    void* host_scratch = nullptr;
+    lay_out(c_, host_carver, h, host_scratch, replace_.sort_scratch_bytes);
+    apply_snapshot(c_, s, h);
+    EVO_CUDA_RETURN_IF_ERROR(cudaMemcpyAsync(arena_, image.data(), image.size(), cudaMemcpyHostToDevice, stream_));
+    EVO_CUDA_RETURN_IF_ERROR(cudaStreamSynchronize(stream_));
+    // the image puts each parent array in the first of its pair, wherever swaps had left it
+    Carver carver(static_cast<char*>(arena_));
+    lay_out(c_, carver, view_, replace_.sort_scratch, replace_.sort_scratch_bytes);
+    generation_ = s.generation;
+    return Status::ok();
+  }
+
  private:
   Status evaluate_rows(int count) {
     const tasks::GenomeBatch batch{view_.genes, c_.row_stride, c_.length, view_.offspring_slot, count};
@@ -228,6 +248,7 @@ class CudaEngine final : public Engine {
   std::string device_name_;
   PopulationView view_{};
   void* arena_ = nullptr;
+  std::size_t state_bytes_ = 0;  // bytes of the arena before the sort scratch
   ReplaceCudaResources replace_;
   cudaStream_t stream_ = nullptr;
   cudaEvent_t start_ = nullptr;

@@ -3,6 +3,10 @@
 //   auto r = run_walk_episode(world, shape, genome, WalkParams{.seconds = 10.0});
 //   r->fitness;  // metres walked along +x by the torso; NaN when the world blew up
 //
+// With a destination (the goal task) the controller also reads kGoalSensors inputs after the
+// robot's sensors (goal_sensors below), and the fitness is the fraction of the initial distance
+// to the destination that the torso closed: 1 on arrival, 0 standing still, negative moving away.
+//
 // Every control_every physics steps the sensors are read, the controller runs one Elman step
 // (the same arithmetic, bit for bit, as control::elman_step_ref) and its outputs become the
 // actions; the episode ends at the time limit, when the robot falls or when the world blows up.
@@ -13,6 +17,7 @@
 #include <vector>
 
 #include "evo/elman.hpp"
+#include "evo/job_spec.hpp"
 #include "evo/robot.hpp"
 #include "evo/status.hpp"
 #include "sim/world.hpp"
@@ -35,12 +40,13 @@ Status validate(const WalkParams& params);
 
 // The outcome of one episode.
 struct EpisodeResult {
-  float fitness = 0.0f;    // distance as a float; NaN after a blow-up (ranks last in the ES)
-  double distance = 0.0;   // torso's displacement along +x since the start, m (at the end or the fall)
-  double seconds = 0.0;    // simulated time the episode lasted, s
-  bool fell = false;       // ended early: the torso dropped below the fall height
-  bool blew_up = false;    // ended early: the world stopped being finite()
-  std::int64_t steps = 0;  // physics steps taken
+  float fitness = 0.0f;        // distance as a float; NaN after a blow-up (ranks last in the ES)
+  double distance = 0.0;       // torso's displacement along +x since the start, m (at the end or the fall)
+  double goal_distance = 0.0;  // goal task: horizontal distance from the torso to the destination at the end, m
+  double seconds = 0.0;        // simulated time the episode lasted, s
+  bool fell = false;           // ended early: the torso dropped below the fall height
+  bool blew_up = false;        // ended early: the world stopped being finite()
+  std::int64_t steps = 0;      // physics steps taken
 };
 
 // A velocity kick given to one body right after a given physics step (push tests; a NaN kick
@@ -64,8 +70,9 @@ struct EpisodeScratch {
   void resize(const ElmanShape& net);
 };
 
-// Checks that `net` fits the robot: inputs = sensor_count(), outputs = actuator_count(), hidden >= 0.
-Status check_controller(const RobotModel& model, const ElmanShape& net);
+// Checks that `net` fits the robot: inputs = sensor_count() (+ kGoalSensors for the goal task),
+// outputs = actuator_count(), hidden >= 0.
+Status check_controller(const RobotModel& model, const ElmanShape& net, bool goal = false);
 
 // Runs one episode from the world's initial pose with a zeroed context; `genome` holds
 // net.genome_length() floats; refuses a net that does not fit the robot and bad params.
@@ -75,9 +82,19 @@ Expected<EpisodeResult> run_walk_episode(RobotWorld& world, const ElmanShape& ne
 // Called with the world after its reset and after every physics step (replay records frames).
 using StepObserver = std::function<void(const RobotWorld&)>;
 
-// The same with caller-owned buffers, an optional kick (nullptr for none) and an optional observer.
+// The same with caller-owned buffers, an optional destination relative to the torso's start
+// (nullptr: the walk task), an optional kick (nullptr for none) and an optional observer.
 Expected<EpisodeResult> run_walk_episode(RobotWorld& world, const ElmanShape& net, const float* genome,
                                          const WalkParams& p, EpisodeScratch& scratch,
-                                         const Perturbation* kick = nullptr, const StepObserver& observe = {});
+                                         const Destination* destination = nullptr, const Perturbation* kick = nullptr,
+                                         const StepObserver& observe = {});
+
+// An individual's fitness over its trials: their mean, summed in trial order (NaN if any is NaN).
+float mean_over_trials(const float* trial_fitness, int trials);
+
+// The goal sensors toward (x, y), world frame, m: the direction to it in the torso's frame,
+// projected on the torso's forward (x) and left (y) axes and normalised in that plane (0, 0 when
+// the destination is straight above or below), then its horizontal distance, m.
+void goal_sensors(const RobotWorld& world, double x, double y, float* out);
 
 }  // namespace evo::sim

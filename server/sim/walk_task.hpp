@@ -1,5 +1,5 @@
-// The walk task as the ES engine sees it: a HostEvaluator that runs each genome's episode
-// on a worker pool of ODE threads.
+// The robot tasks (walk, goal) as the ES engine sees them: a HostEvaluator that runs each
+// genome's episodes on a worker pool of ODE threads.
 #pragma once
 
 #include <memory>
@@ -11,7 +11,8 @@
 
 namespace evo::sim {
 
-// Evaluates controllers of a walk job: fitness = forward distance walked (NaN on a blow-up).
+// Evaluates controllers of a walk job (fitness: forward distance walked) or a goal job (mean
+// fraction of the distance to each destination closed); NaN on a blow-up.
 class WalkEvaluator final : public es::HostEvaluator {
  public:
   // A pool of `threads` workers (0: one per core) for the job's robot and episode settings.
@@ -27,6 +28,7 @@ class WalkEvaluator final : public es::HostEvaluator {
 
   ElmanShape net_;
   WalkParams walk_;
+  std::vector<Destination> destinations_;  // goal task: one per trial; empty for walk
   std::unique_ptr<WorkerPool> pool_;
   EpisodeStats totals_;
 };

@@ -86,14 +86,15 @@ void WorkerPool::worker_main(int index) {
 void WorkerPool::run_batch(RobotWorld& world, EpisodeScratch& scratch, EpisodeStats& stats) {
   const Batch& b = batch_;  // written before generation_ moved, under the mutex
   for (;;) {
-    const int i = next_.fetch_add(1, std::memory_order_relaxed);
-    if (i >= b.count) return;
+    const int e = next_.fetch_add(1, std::memory_order_relaxed);
+    if (e >= b.count * b.trials) return;
+    const int i = e / b.trials;
     Status error;
     try {
       auto r = run_walk_episode(world, b.net, b.genes + static_cast<std::int64_t>(b.rows[i]) * b.row_stride, b.walk,
-                                scratch);
+                                scratch, b.destinations ? &b.destinations[e % b.trials] : nullptr);
       if (r) {
-        b.fitness[i] = r->fitness;
+        b.fitness[e] = r->fitness;
         ++stats.episodes;
         stats.falls += r->fell ? 1 : 0;
         stats.blow_ups += r->blew_up ? 1 : 0;
@@ -117,12 +118,12 @@ void WorkerPool::run_batch(RobotWorld& world, EpisodeScratch& scratch, EpisodeSt
 
 Status WorkerPool::evaluate(const ElmanShape& net, const float* genes, std::int64_t row_stride,
                             const std::int32_t* rows, int count, const WalkParams& walk, float* fitness,
-                            EpisodeStats* stats_out) {
+                            EpisodeStats* stats_out, const std::vector<Destination>& destinations) {
   std::lock_guard serial(evaluate_mutex_);
   if (stats_out != nullptr) *stats_out = EpisodeStats{};
   // the container validates, so that episodes need not
   if (count < 0) return invalid_argument("evaluate count = " + std::to_string(count) + " must be >= 0");
-  EVO_RETURN_IF_ERROR(check_controller(model_, net));
+  EVO_RETURN_IF_ERROR(check_controller(model_, net, !destinations.empty()));
   EVO_RETURN_IF_ERROR(validate(walk));
   if (count == 0) return Status::ok();
   if (genes == nullptr || rows == nullptr || fitness == nullptr) {
@@ -140,7 +141,18 @@ Status WorkerPool::evaluate(const ElmanShape& net, const float* genes, std::int6
 
   // hand the batch out and wait at the one join point
   std::unique_lock lock(mutex_);
-  batch_ = Batch{net, genes, row_stride, rows, count, walk, fitness};
+  const bool goal = !destinations.empty();
+  const int trials = goal ? static_cast<int>(destinations.size()) : 1;
+  if (goal) trial_fitness_.resize(static_cast<std::size_t>(count) * trials);
+  batch_ = Batch{net,
+                 genes,
+                 row_stride,
+                 rows,
+                 count,
+                 walk,
+                 goal ? destinations.data() : nullptr,
+                 trials,
+                 goal ? trial_fitness_.data() : fitness};
   next_.store(0, std::memory_order_relaxed);
   running_ = static_cast<int>(workers_.size());
   error_index_ = -1;
@@ -152,6 +164,10 @@ Status WorkerPool::evaluate(const ElmanShape& net, const float* genes, std::int6
   lock.lock();
   done_.wait(lock, [&] { return running_ == 0; });
   if (stats_out != nullptr) *stats_out = stats_;
+  if (goal && error_.is_ok()) {
+    for (int i = 0; i < count; ++i)
+      fitness[i] = mean_over_trials(&trial_fitness_[static_cast<std::size_t>(i) * trials], trials);
+  }
   return error_;
 }
 

@@ -50,10 +50,12 @@ class WorkerPool {
   WorkerPool& operator=(const WorkerPool&) = delete;
 
   // Runs one episode per genome genes + rows[i] * row_stride, i in [0, count), writing fitness[i];
-  // stats_out (may be null) gets this call's totals; returns the error of the lowest failing i, if any.
-  // One call at a time runs; concurrent callers wait for each other.
+  // with destinations (the goal task), one episode per genome and destination, and fitness[i] is
+  // the genome's mean_over_trials. stats_out (may be null) gets this call's totals; returns the
+  // error of the lowest failing i, if any. One call at a time runs; concurrent callers wait.
   Status evaluate(const ElmanShape& net, const float* genes, std::int64_t row_stride, const std::int32_t* rows,
-                  int count, const WalkParams& walk, float* fitness, EpisodeStats* stats_out);
+                  int count, const WalkParams& walk, float* fitness, EpisodeStats* stats_out,
+                  const std::vector<Destination>& destinations = {});
 
   // The number of worker threads.
   int threads() const { return static_cast<int>(workers_.size()); }
@@ -66,7 +68,9 @@ class WorkerPool {
     const std::int32_t* rows = nullptr;
     int count = 0;
     WalkParams walk;
-    float* fitness = nullptr;
+    const Destination* destinations = nullptr;  // [trials], or null for the walk task
+    int trials = 1;
+    float* fitness = nullptr;  // [count * trials]: episode e is genome e / trials, trial e % trials
   };
 
   WorkerPool(const RobotModel& model, const PhysicsParams& params);
@@ -85,13 +89,14 @@ class WorkerPool {
   bool stop_ = false;
   std::int64_t generation_ = 0;  // batches handed out so far
   Batch batch_;
-  std::atomic<int> next_{0};  // next genome index of the current batch
-  int running_ = 0;           // workers still on the current batch
-  int started_ = 0;           // workers that finished building their world
-  Status start_error_;        // the first world that could not be built
-  int error_index_ = -1;      // lowest failing genome index of the batch, -1 when none
-  Status error_;              // its error
-  EpisodeStats stats_;        // the batch's totals
+  std::atomic<int> next_{0};          // next genome index of the current batch
+  int running_ = 0;                   // workers still on the current batch
+  int started_ = 0;                   // workers that finished building their world
+  Status start_error_;                // the first world that could not be built
+  int error_index_ = -1;              // lowest failing genome index of the batch, -1 when none
+  Status error_;                      // its error
+  EpisodeStats stats_;                // the batch's totals
+  std::vector<float> trial_fitness_;  // [count x trials] of a goal batch, reused
 };
 
 }  // namespace evo::sim

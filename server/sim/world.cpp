@@ -579,6 +579,12 @@ Vec3 RobotWorld::torso_position() const {
   return {p[0], p[1], p[2]};
 }
 
+Vec3 RobotWorld::torso_frame(const Vec3& world) const {
+  dVector3 local;
+  dBodyVectorFromWorld(s_->bodies[s_->torso], world.x, world.y, world.z, local);
+  return {local[0], local[1], local[2]};
+}
+
 bool RobotWorld::finite() const { return s_->finite(); }
 
 double RobotWorld::max_linear_speed() const {

@@ -168,6 +168,8 @@ class RobotWorld {
 
   // The torso's position (its shape's centre), m.
   Vec3 torso_position() const;
+  // A world-frame vector in the torso's frame.
+  Vec3 torso_frame(const Vec3& world) const;
 
   // True while every body's position, orientation and velocities are finite and within the kMaxSafe*
   // bounds; false is a blow-up: the episode is over (worst fitness) and step() leaves the world alone.

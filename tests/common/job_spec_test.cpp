@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <functional>
 #include <limits>
 #include <string>
@@ -50,6 +51,40 @@ TEST(JobSpec, WalkSizesTheGenomeFromTheRobotAndTheNetwork) {
   EXPECT_FLOAT_EQ(m->lower, -1.0f);
   s.walk.robot = "nosuch";
   EXPECT_NE(compile_job(s).status().message().find("robot = \"nosuch\""), std::string::npos);
+}
+
+TEST(JobSpec, GoalAddsItsSensorsAndDrawsOneDestinationPerTrialInTheRing) {
+  JobSpec s;
+  s.task = "goal";
+  s.walk.hidden = 8;
+  s.goal.trials = 40;
+  s.goal.min_distance = 2.0f;
+  s.goal.max_distance = 5.0f;
+  const auto m = compile_job(s);
+  ASSERT_TRUE(m) << m.status().message();
+  EXPECT_EQ(m->kind, TaskKind::kGoal);
+  EXPECT_EQ(m->controller.inputs, 39 + kGoalSensors);
+  EXPECT_EQ(m->length, 8 * (42 + 8 + 1) + 15 * 9);
+  ASSERT_EQ(m->destinations.size(), 40u);
+  int left = 0, ahead = 0;
+  for (const Destination& d : m->destinations) {
+    const double r = std::sqrt(d.x * d.x + d.y * d.y);
+    EXPECT_GE(r, 2.0);
+    EXPECT_LE(r, 5.0);
+    left += d.y > 0;
+    ahead += d.x > 0;
+  }
+  // all around the start, not in one quadrant (a fair coin gives 12..28 of 40 with p > 0.99)
+  EXPECT_GT(left, 11);
+  EXPECT_LT(left, 29);
+  EXPECT_GT(ahead, 11);
+  EXPECT_LT(ahead, 29);
+  // a pure function of the seed
+  const auto again = compile_job(s);
+  EXPECT_EQ(std::memcmp(again->destinations.data(), m->destinations.data(), 40 * sizeof(Destination)), 0);
+  s.seed = 2;
+  const auto other = compile_job(s);
+  EXPECT_NE(std::memcmp(other->destinations.data(), m->destinations.data(), 40 * sizeof(Destination)), 0);
 }
 
 TEST(JobSpec, ProbabilityOneAlwaysFiresAndZeroNever) {
@@ -108,8 +143,11 @@ INSTANTIATE_TEST_SUITE_P(
         BadCase{"lower_not_below_upper", [](JobSpec& s) { s.lower = 1.0f, s.upper = 1.0f; }, "lower = 1",
                 "below upper = 1"},
         BadCase{"init_sigma_zero", [](JobSpec& s) { s.init_sigma = 0.0f; }, "init_sigma = 0", "(0, 1e18]"},
-        BadCase{"generations_0", [](JobSpec& s) { s.generations = 0; }, "generations = 0", "[1, 2147483647]"},
-        BadCase{"target_nan", [](JobSpec& s) { s.target_fitness = kNan; }, "target_fitness = nan", "finite"},
+        BadCase{"generations_0", [](JobSpec& s) { s.generations = 0; }, "budget.generations = 0", "[1, 2147483647]"},
+        BadCase{"target_nan", [](JobSpec& s) { s.target_fitness = kNan; }, "budget.target_fitness = nan", "finite"},
+        BadCase{"max_seconds_0", [](JobSpec& s) { s.max_seconds = 0.0; }, "budget.max_seconds = 0", "(0, 1e9]"},
+        BadCase{"robot_file_garbage", [](JobSpec& s) { s.task = "walk", s.walk.robot_file = "robot x\nbody"; },
+                "walk.robot_file:", ": "},
         BadCase{"threads_negative", [](JobSpec& s) { s.threads = -1; }, "threads = -1", "[0, 1024]"},
         BadCase{"task_unknown", [](JobSpec& s) { s.task = "griewank"; }, "task = \"griewank\"",
                 "sphere, rastrigin, rosenbrock, ackley, walk"},
@@ -119,6 +157,11 @@ INSTANTIATE_TEST_SUITE_P(
                 "walk.seconds = -1", "(0, 3600]"},
         BadCase{"walk_control_every_0", [](JobSpec& s) { s.task = "walk", s.walk.control_every = 0; },
                 "walk.control_every = 0", "[1, 1000]"},
+        BadCase{"goal_trials_0", [](JobSpec& s) { s.task = "goal", s.goal.trials = 0; }, "goal.trials = 0", "[1, 64]"},
+        BadCase{"goal_min_negative", [](JobSpec& s) { s.task = "goal", s.goal.min_distance = -1.0f; },
+                "goal.min_distance = -1", "[0, 100]"},
+        BadCase{"goal_max_below_min", [](JobSpec& s) { s.task = "goal", s.goal.max_distance = 1.0f; },
+                "goal.max_distance = 1", "at least goal.min_distance = 2"},
         BadCase{"walk_fall_fraction_1", [](JobSpec& s) { s.task = "walk", s.walk.fall_height_fraction = 1.0f; },
                 "walk.fall_height_fraction = 1", "[0, 1)"}),
     [](const auto& info) { return std::string(info.param.name); });

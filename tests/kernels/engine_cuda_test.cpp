@@ -136,6 +136,74 @@ TEST_F(CudaEngine, LaunchShapesDoNotChangeResults) {
   }
 }
 
+// A checkpoint of one backend resumed on the other ends as the uninterrupted CPU run.
+TEST_F(CudaEngine, CheckpointsResumeOnTheOtherBackendBitForBit) {
+  constexpr int kEnd = 60;
+  const evo::testing::TempDir dir;
+  Case rank{"rastrigin_7_rank_mu33_lambda9", make("rastrigin", 7, 33, 9)};
+  rank.spec.es.shaping = Shaping::kRank;
+  rank.spec.es.mutation_rate = 0.05f;
+  const Case minmax{"sphere_255_minmax_mu17_lambda40", make("sphere", 255, 17, 40)};
+  for (const Case& c : {rank, minmax}) {
+    // the uninterrupted CPU run
+    std::vector<GenerationStats> straight;
+    auto cpu = engine_or_die(c.spec, Backend::kCpu);
+    ASSERT_TRUE(cpu);
+    auto stats = cpu->start();
+    ASSERT_TRUE(stats);
+    straight.push_back(*stats);
+    for (int g = 1; g <= kEnd; ++g) {
+      stats = cpu->step();
+      ASSERT_TRUE(stats);
+      straight.push_back(*stats);
+    }
+    const Snapshot end = *cpu->snapshot();
+
+    for (auto [from, to] : {std::pair{Backend::kCpu, Backend::kCuda}, {Backend::kCuda, Backend::kCpu}}) {
+      for (int k : {0, 23}) {
+        const std::string what = std::string(c.name) + (from == Backend::kCpu ? " cpu -> cuda" : " cuda -> cpu") +
+                                 " at " + std::to_string(k);
+        auto first = engine_or_die(c.spec, from);
+        ASSERT_TRUE(first && first->start());
+        for (int g = 1; g <= k; ++g) ASSERT_TRUE(first->step());
+        const Snapshot back = evo::testing::through_checkpoint(
+            *first->snapshot(), dir.file(std::string(c.name) + std::to_string(k) + ".ckpt"));
+        first.reset();
+        auto resumed = engine_or_die(c.spec, to);
+        ASSERT_TRUE(resumed);
+        const Status restored = resumed->restore(back);
+        ASSERT_TRUE(restored.is_ok()) << what << ": " << restored.message();
+        expect_same_snapshot(back, *resumed->snapshot(), what + " right after restore");
+        for (int g = k + 1; g <= kEnd; ++g) {
+          const auto s = resumed->step();
+          ASSERT_TRUE(s) << s.status().message();
+          evo::testing::expect_same_stats(straight[static_cast<std::size_t>(g)], *s,
+                                          what + " generation " + std::to_string(g));
+        }
+        expect_same_snapshot(end, *resumed->snapshot(), what + " at the end");
+      }
+    }
+
+    // into a running CUDA engine whose parent arrays seven replacements (start and six
+    // generations) left swapped
+    auto cpu_at_23 = engine_or_die(c.spec, Backend::kCpu);
+    ASSERT_TRUE(cpu_at_23 && cpu_at_23->start());
+    for (int g = 1; g <= 23; ++g) ASSERT_TRUE(cpu_at_23->step());
+    auto running = engine_or_die(c.spec, Backend::kCuda);
+    ASSERT_TRUE(running && running->start());
+    for (int g = 1; g <= 6; ++g) ASSERT_TRUE(running->step());
+    ASSERT_TRUE(running->restore(*cpu_at_23->snapshot()).is_ok());
+    for (int g = 24; g <= kEnd; ++g) {
+      const auto s = running->step();
+      ASSERT_TRUE(s) << s.status().message();
+      evo::testing::expect_same_stats(
+          straight[static_cast<std::size_t>(g)], *s,
+          std::string(c.name) + " restored over a running engine, generation " + std::to_string(g));
+    }
+    expect_same_snapshot(end, *running->snapshot(), std::string(c.name) + " restored over a running engine");
+  }
+}
+
 TEST_F(CudaEngine, RefusesAJobThatDoesNotFitNamingBytesNeededAndFree) {
   JobSpec spec = make("sphere", 1 << 28, 1 << 10, 0);
   spec.backend = Backend::kCuda;

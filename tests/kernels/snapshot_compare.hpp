@@ -2,11 +2,14 @@
 #pragma once
 
 #include <gtest/gtest.h>
+#include <stdlib.h>
 
 #include <cstring>
+#include <filesystem>
 #include <string>
 #include <vector>
 
+#include "es/checkpoint.hpp"
 #include "es/engine.hpp"
 #include "evo/job_spec.hpp"
 
@@ -59,6 +62,8 @@ inline void expect_same_snapshot(const es::Snapshot& a, const es::Snapshot& b, c
   EVO_EXPECT_SAME_BITS(offspring_fitness);
   EVO_EXPECT_SAME_BITS(offspring_genes);
   EVO_EXPECT_SAME_BITS(champion_genes);
+  EVO_EXPECT_SAME_BITS(spare_slot);
+  EVO_EXPECT_SAME_BITS(spare_genes);
   EXPECT_EQ(std::memcmp(&a.champion, &b.champion, sizeof a.champion), 0) << what << ": champion differs";
   expect_same_stats(a.stats, b.stats, what);
 }
@@ -78,6 +83,37 @@ inline std::unique_ptr<es::Engine> engine_or_die(JobSpec spec, Backend backend, 
   auto e = es::make_engine(compile_or_die(spec), shape);
   EXPECT_TRUE(e) << e.status().message();
   return e ? std::move(*e) : nullptr;
+}
+
+// A fresh directory under the system's temporary directory, removed with its contents.
+class TempDir {
+ public:
+  TempDir() {
+    std::string tmpl = (std::filesystem::temp_directory_path() / "evo_test_XXXXXX").string();
+    path_ = mkdtemp(tmpl.data()) ? tmpl : std::string();
+    EXPECT_FALSE(path_.empty()) << "cannot create a temporary directory";
+  }
+  ~TempDir() {
+    std::error_code ignored;
+    if (!path_.empty()) std::filesystem::remove_all(path_, ignored);
+  }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+
+  // `name` inside the directory.
+  std::string file(const std::string& name) const { return path_ + "/" + name; }
+
+ private:
+  std::string path_;
+};
+
+// `s` after a trip through the checkpoint file `path` (written, then read back).
+inline es::Snapshot through_checkpoint(const es::Snapshot& s, const std::string& path) {
+  const Status written = es::write_checkpoint(path, s);
+  EXPECT_TRUE(written.is_ok()) << written.message();
+  auto back = es::read_checkpoint(path);
+  EXPECT_TRUE(back) << back.status().message();
+  return back ? std::move(*back) : es::Snapshot{};
 }
 
 }  // namespace evo::testing

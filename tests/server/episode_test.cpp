@@ -82,7 +82,7 @@ TEST_F(EpisodeTest, BlowUpGivesNanFitness) {
   EpisodeScratch scratch;
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const Perturbation kick{.after_step = 10, .body = humanoid_.torso, .linear = {nan, 0.0, 0.0}, .angular = {}};
-  auto r = run_walk_episode(*w, net_, g.data(), WalkParams{.seconds = 1.0}, scratch, &kick);
+  auto r = run_walk_episode(*w, net_, g.data(), WalkParams{.seconds = 1.0}, scratch, nullptr, &kick);
   ASSERT_TRUE(r) << r.status().message();
   EXPECT_TRUE(r->blew_up);
   EXPECT_FALSE(r->fell);
@@ -95,7 +95,7 @@ TEST_F(EpisodeTest, BlowUpGivesNanFitness) {
   EXPECT_TRUE(std::isfinite(clean->fitness));
   // a kick on a body the robot does not have is refused
   const Perturbation bad{.after_step = 1, .body = 99, .linear = {}, .angular = {}};
-  auto refused = run_walk_episode(*w, net_, g.data(), WalkParams{.seconds = 0.5}, scratch, &bad);
+  auto refused = run_walk_episode(*w, net_, g.data(), WalkParams{.seconds = 0.5}, scratch, nullptr, &bad);
   ASSERT_FALSE(refused);
   EXPECT_NE(refused.status().message().find("body = 99"), std::string::npos) << refused.status().message();
 }
@@ -194,6 +194,68 @@ TEST_F(EpisodeTest, PoolFitnessIsBitIdenticalAtAnyThreadCount) {
   std::cout << "random genomes: " << want.falls << " of " << kGenomes << " fell, " << want.steps << " steps, fitness";
   for (float f : expect) std::cout << " " << f;
   std::cout << "\n";
+}
+
+// the goal sensors point at the destination in the torso's frame: ahead, to the left, behind
+TEST_F(EpisodeTest, GoalSensorsPointAtTheDestinationInTheTorsosFrame) {
+  auto w = RobotWorld::create(humanoid_, PhysicsParams{});
+  ASSERT_TRUE(w);
+  w->reset();
+  const Vec3 t = w->torso_position();
+  float s[kGoalSensors];
+  goal_sensors(*w, t.x + 3.0, t.y, s);
+  EXPECT_NEAR(s[0], 1.0f, 1e-6f);
+  EXPECT_NEAR(s[1], 0.0f, 1e-6f);
+  EXPECT_NEAR(s[2], 3.0f, 1e-6f);
+  goal_sensors(*w, t.x, t.y + 4.0, s);
+  EXPECT_NEAR(s[0], 0.0f, 1e-6f);
+  EXPECT_NEAR(s[1], 1.0f, 1e-6f);
+  EXPECT_NEAR(s[2], 4.0f, 1e-6f);
+  goal_sensors(*w, t.x - 3.0, t.y - 4.0, s);
+  EXPECT_NEAR(s[0], -0.6f, 1e-6f);
+  EXPECT_NEAR(s[1], -0.8f, 1e-6f);
+  EXPECT_NEAR(s[2], 5.0f, 1e-6f);
+}
+
+// a goal batch: each genome's fitness is the mean of its trials' episodes, at any thread count;
+// a robot standing still closes none of the distance
+TEST_F(EpisodeTest, GoalFitnessIsTheMeanOverTrialsAtAnyThreadCount) {
+  const ElmanShape net{humanoid_.sensor_count() + kGoalSensors, kHidden, humanoid_.actuator_count()};
+  constexpr int kGenomes = 4;
+  std::vector<float> genes = random_genomes(net, kGenomes, 1.0f, 99);
+  std::fill(genes.begin(), genes.begin() + net.genome_length(), 0.0f);  // genome 0 stands still
+  const std::vector<std::int32_t> rows = {0, 1, 2, 3};
+  const std::vector<Destination> goals = {{3.0, 0.0}, {0.0, -2.5}, {-2.0, 2.0}};
+  const WalkParams p{.seconds = 0.5, .control_every = 2};
+
+  auto w = RobotWorld::create(humanoid_, PhysicsParams{});
+  ASSERT_TRUE(w);
+  EpisodeScratch scratch;
+  std::vector<float> expect(kGenomes);
+  for (int i = 0; i < kGenomes; ++i) {
+    std::vector<float> trials;
+    for (const Destination& d : goals) {
+      auto r = run_walk_episode(*w, net, genes.data() + i * net.genome_length(), p, scratch, &d);
+      ASSERT_TRUE(r) << r.status().message();
+      trials.push_back(r->fitness);
+      if (i == 0) {
+        EXPECT_LT(std::abs(r->fitness), 0.01f) << "standing still closes nothing";
+      }
+    }
+    expect[i] = mean_over_trials(trials.data(), 3);
+  }
+  for (int threads : {1, 3}) {
+    auto pool = WorkerPool::create(humanoid_, PhysicsParams{}, threads);
+    ASSERT_TRUE(pool);
+    std::vector<float> fitness(kGenomes);
+    EpisodeStats stats;
+    ASSERT_TRUE(
+        (*pool)
+            ->evaluate(net, genes.data(), net.genome_length(), rows.data(), kGenomes, p, fitness.data(), &stats, goals)
+            .is_ok());
+    EXPECT_EQ(std::memcmp(fitness.data(), expect.data(), sizeof(float) * kGenomes), 0) << threads << " threads";
+    EXPECT_EQ(stats.episodes, kGenomes * 3);
+  }
 }
 
 // the pool refuses what does not fit, at the join point, and keeps working afterwards

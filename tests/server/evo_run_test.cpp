@@ -13,27 +13,18 @@
 #include <string>
 
 #include "evo/champion.hpp"
+#include "run_command.hpp"
 #include "tasks/analytic.hpp"
 
 namespace evo {
 namespace {
 
-struct Outcome {
-  int exit_code;
-  std::string output;  // stdout and stderr
-};
+using testing::Outcome;
 
-Outcome run_evo(const std::string& args) {
-  const std::string command = std::string(EVO_RUN_PATH) + " " + args + " 2>&1";
-  std::FILE* pipe = popen(command.c_str(), "r");
-  Outcome r{-1, ""};
-  if (!pipe) return r;
-  std::array<char, 4096> buf{};
-  while (std::fgets(buf.data(), buf.size(), pipe)) r.output += buf.data();
-  const int status = pclose(pipe);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+Outcome run_evo(const std::string& args) { return testing::run_command(std::string(EVO_RUN_PATH) + " " + args); }
+
+// evoctl replay needs no server: it re-simulates an evo-run champion
+Outcome run_evoctl(const std::string& args) { return testing::run_command(std::string(EVOCTL_PATH) + " " + args); }
 
 TEST(EvoRun, BadInputExitsWithStatus2NamingTheField) {
   const Outcome r = run_evo("--backend cpu --population 1");
@@ -73,7 +64,7 @@ TEST(EvoRun, ReplayReproducesAWalkChampionAndWritesItsTrajectory) {
       "--generations 3 --champion " +
       champion);
   ASSERT_EQ(run.exit_code, 0) << run.output;
-  const Outcome replay = run_evo("--replay " + champion + " --trajectory " + trajectory);
+  const Outcome replay = run_evoctl("replay " + champion + " --trajectory " + trajectory);
   ASSERT_EQ(replay.exit_code, 0) << replay.output;
   EXPECT_NE(replay.output.find(": identical"), std::string::npos) << replay.output;
   // one row per body (12) per frame, after the header; frame 0 is the standing pose
@@ -99,7 +90,7 @@ TEST(EvoRun, ReplayReproducesAWalkChampionAndWritesItsTrajectory) {
   const auto end = text.find_first_of(",\n", f);
   text.replace(f, end - f, "\"fitness\": 12345.5");  // a distance no 1 s episode walks
   std::ofstream(champion) << text;
-  const Outcome tampered = run_evo("--replay " + champion);
+  const Outcome tampered = run_evoctl("replay " + champion);
   EXPECT_EQ(tampered.exit_code, 1) << tampered.output;
   EXPECT_NE(tampered.output.find("DIFFERENT"), std::string::npos) << tampered.output;
   std::filesystem::remove_all(dir);

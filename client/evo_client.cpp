@@ -1,0 +1,540 @@
+#include "evo_client.hpp"
+
+#include <google/protobuf/util/json_util.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cstdlib>
+#include <thread>
+#include <utility>
+
+#include "evo/atomic_file.hpp"
+#include "evo/sha256.hpp"
+
+namespace evo::client {
+namespace {
+
+// the whole text of a file, or why it could not be read, naming what the file is for
+Expected<std::string> read_text(const std::filesystem::path& path, const std::string& what) {
+  auto text = read_file(path.string());
+  if (!text) return Status(text.status().code(), what + ": " + text.status().message());
+  return text;
+}
+
+std::string lower(std::string_view s) {
+  std::string out(s);
+  std::transform(out.begin(), out.end(), out.begin(), [](unsigned char c) { return std::tolower(c); });
+  return out;
+}
+
+std::string upper(std::string_view s) {
+  std::string out(s);
+  std::transform(out.begin(), out.end(), out.begin(), [](unsigned char c) { return std::toupper(c); });
+  return out;
+}
+
+// a context for one unary call, which ends with DEADLINE_EXCEEDED when the server does not answer
+void set_call_deadline(grpc::ClientContext* context) {
+  context->set_deadline(std::chrono::system_clock::now() + Client::kCallTimeout);
+}
+
+constexpr std::size_t kMaxRobotFileBytes = std::size_t{1} << 20;  // evo.proto: WalkSpec.robot_file
+
+}  // namespace
+
+// --- where the server is ---
+
+std::string server_address(const std::string& flag) {
+  if (!flag.empty()) return flag;
+  if (const char* env = std::getenv("EVO_SERVER"); env != nullptr && *env != '\0') return env;
+  return kDefaultServer;
+}
+
+Client::Client(std::string address, std::shared_ptr<grpc::Channel> channel)
+    : address_(std::move(address)), channel_(std::move(channel)), stub_(v1::Evo::NewStub(channel_)) {}
+
+Client connect(const std::string& address) {
+  // a page of jobs carries their specs, robot files included: no cap on what the client accepts
+  grpc::ChannelArguments args;
+  args.SetMaxReceiveMessageSize(-1);
+  return Client(address, grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args));
+}
+
+grpc::Status Client::submit_job(const v1::JobSpec& spec, v1::Job* job) {
+  grpc::ClientContext context;
+  set_call_deadline(&context);
+  return stub_->SubmitJob(&context, spec, job);
+}
+
+grpc::Status Client::get_job(const std::string& id, v1::Job* job) {
+  grpc::ClientContext context;
+  set_call_deadline(&context);
+  v1::JobRequest request;
+  request.set_id(id);
+  return stub_->GetJob(&context, request, job);
+}
+
+grpc::Status Client::cancel_job(const std::string& id, v1::Job* job) {
+  grpc::ClientContext context;
+  set_call_deadline(&context);
+  v1::JobRequest request;
+  request.set_id(id);
+  return stub_->CancelJob(&context, request, job);
+}
+
+grpc::Status Client::pause_job(const std::string& id, v1::Job* job) {
+  grpc::ClientContext context;
+  set_call_deadline(&context);
+  v1::JobRequest request;
+  request.set_id(id);
+  return stub_->PauseJob(&context, request, job);
+}
+
+grpc::Status Client::resume_job(const std::string& id, v1::Job* job) {
+  grpc::ClientContext context;
+  set_call_deadline(&context);
+  v1::JobRequest request;
+  request.set_id(id);
+  return stub_->ResumeJob(&context, request, job);
+}
+
+grpc::Status Client::get_server_info(v1::ServerInfo* info) {
+  grpc::ClientContext context;
+  set_call_deadline(&context);
+  return stub_->GetServerInfo(&context, v1::GetServerInfoRequest(), info);
+}
+
+grpc::Status Client::list_jobs(const v1::ListJobsRequest& request, bool all_pages, v1::ListJobsResponse* response) {
+  response->Clear();
+  v1::ListJobsRequest page_request = request;
+  for (;;) {
+    grpc::ClientContext context;
+    set_call_deadline(&context);
+    v1::ListJobsResponse page;
+    if (grpc::Status s = stub_->ListJobs(&context, page_request, &page); !s.ok()) return s;
+    for (auto& job : *page.mutable_jobs()) response->add_jobs()->Swap(&job);
+    response->set_next_page_token(page.next_page_token());
+    if (!all_pages || page.next_page_token().empty()) return grpc::Status::OK;
+    page_request.set_page_token(page.next_page_token());
+  }
+}
+
+grpc::Status Client::get_history(const std::string& id, std::int64_t from_generation,
+                                 v1::GetHistoryResponse* response) {
+  response->Clear();
+  v1::GetHistoryRequest request;
+  request.set_id(id);
+  request.set_from_generation(from_generation);
+  for (;;) {
+    grpc::ClientContext context;
+    set_call_deadline(&context);
+    v1::GetHistoryResponse page;
+    if (grpc::Status s = stub_->GetHistory(&context, request, &page); !s.ok()) return s;
+    for (auto& report : *page.mutable_reports()) response->add_reports()->Swap(&report);
+    response->set_next_generation(page.next_generation());
+    // a page that says there is more but moves nothing forward would loop for ever
+    if (!page.more_available() || page.next_generation() <= request.from_generation()) return grpc::Status::OK;
+    request.set_from_generation(page.next_generation());
+  }
+}
+
+grpc::Status Client::watch_job(const std::string& id, std::int64_t from_generation, const WatchCallbacks& callbacks,
+                               const RetryPolicy& retry) {
+  std::int64_t next = from_generation;  // the first report still wanted
+  bool connected_once = false;          // a stream that never opened is not reconnected: the address is wrong
+  bool final_seen = false;
+  int failures = 0;
+  auto delay = retry.first_delay;
+  for (;;) {
+    grpc::ClientContext context;
+    v1::WatchJobRequest request;
+    request.set_id(id);
+    request.set_from_generation(next);
+    auto reader = stub_->WatchJob(&context, request);
+    v1::WatchJobEvent event;
+    bool progressed = false;
+    while (reader->Read(&event)) {
+      connected_once = true;
+      if (event.has_report()) {
+        // after a reconnection the server starts at `next`; anything older was delivered already
+        if (event.report().generation() < next) continue;
+        next = event.report().generation() + 1;
+        progressed = true;
+      } else if (event.has_job()) {
+        final_seen = is_final(event.job().state());
+      }
+      if (callbacks.on_event) callbacks.on_event(event);
+    }
+    grpc::Status status = reader->Finish();
+    if (status.ok() && final_seen) return status;
+
+    // the stream broke: the server went away, or it ended the stream before the job did
+    const bool broken = status.error_code() == grpc::StatusCode::UNAVAILABLE ||
+                        status.error_code() == grpc::StatusCode::CANCELLED || status.ok();
+    if (!broken || !connected_once) return status;
+    if (progressed) {
+      failures = 0;
+      delay = retry.first_delay;
+    }
+    if (++failures > retry.attempts) {
+      if (status.ok())
+        return grpc::Status(grpc::StatusCode::UNAVAILABLE, "the watch stream of " + id +
+                                                               " kept ending before the job did (" +
+                                                               std::to_string(retry.attempts) + " reconnections)");
+      return status;
+    }
+    if (callbacks.on_reconnect) callbacks.on_reconnect(status, failures);
+    std::this_thread::sleep_for(delay);
+    delay = std::min(delay * 2, retry.max_delay);
+  }
+}
+
+grpc::Status Client::download_champion(const v1::DownloadChampionRequest& request, v1::ChampionHeader* header,
+                                       const std::function<bool(std::string_view data)>& on_data) {
+  grpc::ClientContext context;
+  auto reader = stub_->DownloadChampion(&context, request);
+  v1::ChampionChunk chunk;
+  bool have_header = false;
+  // ends the stream early with `status`, whatever the server would have said
+  const auto abandon = [&](grpc::Status status) {
+    context.TryCancel();
+    (void)reader->Finish();
+    return status;
+  };
+  while (reader->Read(&chunk)) {
+    if (chunk.has_header()) {
+      if (have_header) return abandon(grpc::Status(grpc::StatusCode::INTERNAL, "the server sent a second header"));
+      *header = chunk.header();
+      have_header = true;
+    } else if (chunk.part_case() == v1::ChampionChunk::kData) {
+      if (!have_header)
+        return abandon(grpc::Status(grpc::StatusCode::INTERNAL, "the server sent data before the champion header"));
+      if (!on_data(chunk.data()))
+        return abandon(grpc::Status(grpc::StatusCode::CANCELLED, "download stopped by the receiver"));
+    }
+  }
+  grpc::Status status = reader->Finish();
+  if (status.ok() && !have_header)
+    return grpc::Status(grpc::StatusCode::INTERNAL, "the champion stream ended without a header");
+  return status;
+}
+
+// --- errors and exit codes ---
+
+StatusClass classify(grpc::StatusCode code) {
+  switch (code) {
+    case grpc::StatusCode::OK:
+      return {kExitOk, ""};
+    case grpc::StatusCode::INVALID_ARGUMENT:
+    case grpc::StatusCode::OUT_OF_RANGE:
+      return {kExitUsage, "fix the value named above (fields and limits: docs/EVOCTL.md, proto/evo/v1/evo.proto)"};
+    case grpc::StatusCode::NOT_FOUND:
+      return {kExitNotFound, "`evoctl list --all` shows the jobs this server holds"};
+    case grpc::StatusCode::FAILED_PRECONDITION:
+      return {kExitFailedPrecondition, "`evoctl status JOB` shows the job's state"};
+    case grpc::StatusCode::UNAVAILABLE:
+      return {kExitUnavailable,
+              "cannot reach evod at %s: is evod running? start it with `evod` or set --server / "
+              "EVO_SERVER"};
+    case grpc::StatusCode::DEADLINE_EXCEEDED:
+      return {kExitUnavailable,
+              "evod at %s did not answer in time: is evod running? start it with `evod` or set "
+              "--server / EVO_SERVER"};
+    case grpc::StatusCode::RESOURCE_EXHAUSTED:
+      return {kExitResourceExhausted,
+              "the job can never fit this server: make it smaller (population, genome) or use a bigger server; "
+              "`evoctl info` shows its memory"};
+    case grpc::StatusCode::UNIMPLEMENTED:
+      return {kExitError, "the server at %s does not have this call: `evoctl info` shows its version"};
+    default:
+      return {kExitError, ""};
+  }
+}
+
+int exit_code(const grpc::Status& status) { return classify(status.error_code()).exit_code; }
+
+int exit_code(const Status& status) {
+  if (status.is_ok()) return kExitOk;
+  return status.code() == StatusCode::kInvalidArgument ? kExitUsage : kExitError;
+}
+
+const char* status_code_name(grpc::StatusCode code) {
+  switch (code) {
+    case grpc::StatusCode::OK:
+      return "OK";
+    case grpc::StatusCode::CANCELLED:
+      return "CANCELLED";
+    case grpc::StatusCode::UNKNOWN:
+      return "UNKNOWN";
+    case grpc::StatusCode::INVALID_ARGUMENT:
+      return "INVALID_ARGUMENT";
+    case grpc::StatusCode::DEADLINE_EXCEEDED:
+      return "DEADLINE_EXCEEDED";
+    case grpc::StatusCode::NOT_FOUND:
+      return "NOT_FOUND";
+    case grpc::StatusCode::ALREADY_EXISTS:
+      return "ALREADY_EXISTS";
+    case grpc::StatusCode::PERMISSION_DENIED:
+      return "PERMISSION_DENIED";
+    case grpc::StatusCode::RESOURCE_EXHAUSTED:
+      return "RESOURCE_EXHAUSTED";
+    case grpc::StatusCode::FAILED_PRECONDITION:
+      return "FAILED_PRECONDITION";
+    case grpc::StatusCode::ABORTED:
+      return "ABORTED";
+    case grpc::StatusCode::OUT_OF_RANGE:
+      return "OUT_OF_RANGE";
+    case grpc::StatusCode::UNIMPLEMENTED:
+      return "UNIMPLEMENTED";
+    case grpc::StatusCode::INTERNAL:
+      return "INTERNAL";
+    case grpc::StatusCode::UNAVAILABLE:
+      return "UNAVAILABLE";
+    case grpc::StatusCode::DATA_LOSS:
+      return "DATA_LOSS";
+    case grpc::StatusCode::UNAUTHENTICATED:
+      return "UNAUTHENTICATED";
+    default:
+      return "UNKNOWN";
+  }
+}
+
+std::string error_text(const grpc::Status& status, const std::string& address, const std::string& hint) {
+  std::string text = std::string("evoctl: ") + status_code_name(status.error_code()) + ": " + status.error_message();
+  std::string h = hint.empty() ? classify(status.error_code()).hint : hint;
+  if (const auto at = h.find("%s"); at != std::string::npos) h.replace(at, 2, address);
+  if (!h.empty()) text += "\nevoctl: " + h;
+  return text;
+}
+
+std::string error_text(const Status& status) { return "evoctl: " + status.message(); }
+
+// --- job specs ---
+
+Expected<v1::JobSpec> parse_job_json(std::string_view json) {
+  v1::JobSpec spec;
+  google::protobuf::util::JsonParseOptions options;
+  options.ignore_unknown_fields = false;
+  const auto s = google::protobuf::util::JsonStringToMessage(std::string(json), &spec, options);
+  if (!s.ok()) return invalid_argument("not a JobSpec in protobuf's JSON mapping: " + std::string(s.message()));
+  return spec;
+}
+
+Expected<v1::JobSpec> load_job_file(const std::string& path) {
+  auto text = read_text(path, "job file");
+  if (!text) return text.status();
+  auto spec = parse_job_json(*text);
+  if (!spec) return invalid_argument("job file " + path + ": " + spec.status().message());
+  if (is_robot_path(spec->walk().robot())) {
+    const std::string robot = spec->walk().robot();
+    const Status s = set_robot(robot, std::filesystem::path(path).parent_path(), spec->mutable_walk());
+    if (!s.is_ok()) return Status(s.code(), "job file " + path + ": walk.robot: " + s.message());
+  }
+  return spec;
+}
+
+bool is_robot_path(std::string_view robot) {
+  constexpr std::string_view kExtension = ".robot";
+  return robot.find('/') != std::string_view::npos ||
+         (robot.size() >= kExtension.size() && robot.substr(robot.size() - kExtension.size()) == kExtension);
+}
+
+Status set_robot(const std::string& robot, const std::filesystem::path& base_dir, v1::WalkSpec* walk) {
+  if (!is_robot_path(robot)) {
+    walk->set_robot(robot);
+    walk->clear_robot_file();
+    return Status::ok();
+  }
+  std::filesystem::path file(robot);
+  if (file.is_relative() && !base_dir.empty()) file = base_dir / file;
+  auto text = read_text(file, "robot file");
+  if (!text) return text.status();
+  if (text->size() > kMaxRobotFileBytes)
+    return invalid_argument("robot file " + file.string() + " has " + std::to_string(text->size()) +
+                            " bytes; walk.robot_file holds at most 1 MiB (" + std::to_string(kMaxRobotFileBytes) +
+                            " bytes)");
+  walk->set_robot_file(std::move(*text));
+  walk->clear_robot();
+  return Status::ok();
+}
+
+std::vector<std::string> preset_names() { return {"humanoid-walk", "humanoid-goal", "sphere"}; }
+
+Expected<v1::JobSpec> preset(std::string_view name) {
+  v1::JobSpec spec;
+  if (name == "humanoid-walk") {
+    // the paper's humanoid walk with its ES parameters, sized to finish in about two minutes on a 2-core machine
+    spec.set_name("humanoid-walk");
+    spec.set_task("walk");
+    spec.mutable_walk()->set_robot("humanoid");
+    spec.mutable_walk()->set_hidden(16);
+    spec.mutable_walk()->set_seconds(10.0f);
+    spec.mutable_walk()->set_control_every(2);
+    spec.mutable_es()->set_population(100);
+    spec.mutable_budget()->set_generations(100);
+    spec.set_seed(1);
+    return spec;
+  }
+  if (name == "humanoid-goal") {
+    // the goal task on the same humanoid: three destinations 2-5 m away, sensed only by bearing and distance
+    spec.set_name("humanoid-goal");
+    spec.set_task("goal");
+    spec.mutable_walk()->set_robot("humanoid");
+    spec.mutable_walk()->set_hidden(16);
+    spec.mutable_walk()->set_seconds(10.0f);
+    spec.mutable_walk()->set_control_every(2);
+    spec.mutable_goal()->set_trials(3);
+    spec.mutable_es()->set_population(100);
+    spec.mutable_budget()->set_generations(100);
+    spec.set_seed(1);
+    return spec;
+  }
+  if (name == "sphere") {
+    spec.set_name("sphere");
+    spec.set_task("sphere");
+    spec.set_dimensions(30);
+    spec.mutable_budget()->set_generations(200);
+    return spec;
+  }
+  std::string known;
+  for (const auto& n : preset_names()) known += (known.empty() ? "" : ", ") + n;
+  return invalid_argument("unknown preset \"" + std::string(name) + "\"; the presets are: " + known);
+}
+
+Expected<std::pair<std::string, std::string>> parse_label(std::string_view text) {
+  const auto eq = text.find('=');
+  if (eq == std::string_view::npos) return invalid_argument("label \"" + std::string(text) + "\" is not key=value");
+  if (eq == 0) return invalid_argument("label \"" + std::string(text) + "\" has an empty key; labels are key=value");
+  return std::pair{std::string(text.substr(0, eq)), std::string(text.substr(eq + 1))};
+}
+
+Status apply_flags(const SubmitFlags& f, v1::JobSpec* spec) {
+  if (f.name) spec->set_name(*f.name);
+  for (const auto& text : f.labels) {
+    auto label = parse_label(text);
+    if (!label) return label.status();
+    (*spec->mutable_labels())[label->first] = label->second;
+  }
+  if (f.task) spec->set_task(*f.task);
+  if (f.dimensions) spec->set_dimensions(*f.dimensions);
+  // the walk
+  if (f.robot) EVO_RETURN_IF_ERROR(set_robot(*f.robot, {}, spec->mutable_walk()));
+  if (f.hidden) spec->mutable_walk()->set_hidden(*f.hidden);
+  if (f.episode_seconds) spec->mutable_walk()->set_seconds(*f.episode_seconds);
+  if (f.control_every) spec->mutable_walk()->set_control_every(*f.control_every);
+  if (f.goal_trials) spec->mutable_goal()->set_trials(*f.goal_trials);
+  if (f.goal_min_distance) spec->mutable_goal()->set_min_distance(*f.goal_min_distance);
+  if (f.goal_max_distance) spec->mutable_goal()->set_max_distance(*f.goal_max_distance);
+  // the evolution strategy
+  if (f.population) spec->mutable_es()->set_population(*f.population);
+  if (f.offspring) spec->mutable_es()->set_offspring(*f.offspring);
+  if (f.crossover_rate) spec->mutable_es()->set_crossover_rate(*f.crossover_rate);
+  if (f.mutation_rate) spec->mutable_es()->set_mutation_rate(*f.mutation_rate);
+  if (f.mutation_sigma) spec->mutable_es()->set_mutation_sigma(*f.mutation_sigma);
+  if (f.elite_fraction) spec->mutable_es()->set_elite_fraction(*f.elite_fraction);
+  if (f.shaping) spec->mutable_es()->set_shaping(*f.shaping);
+  // the budget
+  if (f.generations) spec->mutable_budget()->set_generations(*f.generations);
+  if (f.target_fitness) spec->mutable_budget()->set_target_fitness(*f.target_fitness);
+  if (f.max_seconds) spec->mutable_budget()->set_max_seconds(*f.max_seconds);
+  // genes, seed and placement
+  if (f.lower) spec->set_lower(*f.lower);
+  if (f.upper) spec->set_upper(*f.upper);
+  if (f.init) spec->set_init(*f.init);
+  if (f.init_sigma) spec->set_init_sigma(*f.init_sigma);
+  if (f.seed) spec->set_seed(*f.seed);
+  if (f.backend) spec->set_backend(*f.backend);
+  if (f.threads) spec->set_threads(*f.threads);
+  return Status::ok();
+}
+
+Expected<v1::JobSpec> build_job_spec(const std::string& job_file, const std::string& preset_name,
+                                     const SubmitFlags& flags) {
+  if (!job_file.empty() && !preset_name.empty())
+    return invalid_argument("give a job file or --preset, not both (flags override either)");
+  v1::JobSpec spec;
+  if (!job_file.empty()) {
+    auto loaded = load_job_file(job_file);
+    if (!loaded) return loaded.status();
+    spec = std::move(*loaded);
+  } else if (!preset_name.empty()) {
+    auto named = preset(preset_name);
+    if (!named) return named.status();
+    spec = std::move(*named);
+  }
+  EVO_RETURN_IF_ERROR(apply_flags(flags, &spec));
+  return spec;
+}
+
+// --- job states ---
+
+std::string state_name(v1::JobState state) {
+  constexpr std::string_view kPrefix = "JOB_STATE_";
+  const std::string& full = v1::JobState_Name(state);
+  if (full.empty()) return "state " + std::to_string(static_cast<int>(state));
+  return lower(std::string_view(full).substr(full.rfind(kPrefix, 0) == 0 ? kPrefix.size() : 0));
+}
+
+Expected<v1::JobState> parse_state(std::string_view text) {
+  std::string name = upper(text);
+  if (name.rfind("JOB_STATE_", 0) != 0) name = "JOB_STATE_" + name;
+  v1::JobState state;
+  if (!v1::JobState_Parse(name, &state) || state == v1::JOB_STATE_UNSPECIFIED)
+    return invalid_argument("unknown job state \"" + std::string(text) +
+                            "\"; the states are: queued, running, paused, succeeded, failed, cancelled");
+  return state;
+}
+
+bool is_final(v1::JobState state) {
+  return state == v1::JOB_STATE_SUCCEEDED || state == v1::JOB_STATE_FAILED || state == v1::JOB_STATE_CANCELLED;
+}
+
+// --- JSON output ---
+
+std::string to_json(const google::protobuf::Message& message) {
+  google::protobuf::util::JsonPrintOptions options;
+  options.add_whitespace = false;
+  options.always_print_primitive_fields = true;
+  options.preserve_proto_field_names = true;
+  std::string json;
+  const auto s = google::protobuf::util::MessageToJsonString(message, &json, options);
+  if (!s.ok()) return "{\"error\": \"cannot print " + message.GetTypeName() + " as JSON\"}";
+  return json;
+}
+
+// --- champion files ---
+
+Status verify_champion(const v1::ChampionHeader& header, std::string_view bytes) {
+  if (bytes.size() != header.total_bytes())
+    return internal_error("received " + std::to_string(bytes.size()) + " bytes but the server announced " +
+                          std::to_string(header.total_bytes()));
+  if (const std::string sha = sha256_hex(bytes); sha != header.sha256())
+    return internal_error("the SHA-256 of the received bytes is " + sha + " but the server announced " +
+                          header.sha256());
+  return Status::ok();
+}
+
+grpc::Status save_champion(Client& client, const v1::DownloadChampionRequest& request, const std::string& path,
+                           v1::ChampionHeader* header, Status* local) {
+  *local = Status::ok();
+  std::string bytes;
+  const grpc::Status s = client.download_champion(request, header, [&](std::string_view data) {
+    // more than announced can only be wrong: stop before holding all of it
+    if (bytes.size() + data.size() > header->total_bytes()) {
+      *local = internal_error("the server sent more than the " + std::to_string(header->total_bytes()) +
+                              " bytes it announced; " + path + " not written (download again)");
+      return false;
+    }
+    bytes.append(data);
+    return true;
+  });
+  if (!local->is_ok() || !s.ok()) return s;
+  if (Status v = verify_champion(*header, bytes); !v.is_ok()) {
+    *local = Status(v.code(), v.message() + "; " + path + " not written (download again)");
+    return s;
+  }
+  *local = write_file_atomically(path, bytes);
+  return s;
+}
+
+}  // namespace evo::client

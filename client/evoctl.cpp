@@ -1,0 +1,448 @@
+// evoctl: the command-line client of evod.
+//
+//   evoctl submit --preset humanoid-walk --watch
+//   evoctl submit job.json --generations 500 --label team=walkers
+//   evoctl list --state running
+//   evoctl watch job-000001
+//   evoctl champion job-000001 -o walker.json && evoctl replay walker.json
+//
+// Exit codes (docs/EVOCTL.md): 0 ok, 1 error, 2 usage or INVALID_ARGUMENT, 3 NOT_FOUND,
+// 4 FAILED_PRECONDITION, 5 server unreachable, 6 RESOURCE_EXHAUSTED, 7 watched job cancelled.
+#include <CLI/CLI.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "evo/champion.hpp"
+#include "evo_client.hpp"
+#include "format.hpp"
+#include "progress.hpp"
+#include "replay.hpp"
+
+namespace {
+
+using evo::client::Client;
+namespace v1 = evo::v1;
+
+// options every subcommand takes
+struct Common {
+  std::string server;
+  bool json = false;
+};
+
+double now_seconds() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+void print_json(const google::protobuf::Message& m) {
+  std::printf("%s\n", evo::client::to_json(m).c_str());
+  std::fflush(stdout);
+}
+
+int fail(const grpc::Status& s, const Client& client, const std::string& hint = "") {
+  std::fprintf(stderr, "%s\n", evo::client::error_text(s, client.address(), hint).c_str());
+  return evo::client::exit_code(s);
+}
+
+int fail(const evo::Status& s) {
+  std::fprintf(stderr, "%s\n", evo::client::error_text(s).c_str());
+  return evo::client::exit_code(s);
+}
+
+// binds an option to a std::optional, which stays empty unless the user gives the option
+template <class T>
+CLI::Option* add_optional(CLI::App* app, const std::string& name, std::optional<T>& target, const std::string& help) {
+  return app->add_option_function<T>(
+      name, [&target](const T& value) { target = value; }, help);
+}
+
+void add_common(CLI::App* sub, Common& common) {
+  sub->add_option("--server", common.server, "evod address, host:port (default: $EVO_SERVER, else 127.0.0.1:7433)");
+  sub->add_flag("--json", common.json, "print the response as protobuf JSON (one object per line for streams)");
+}
+
+// --- watch ---
+
+// Follows a job to its end: progress line, state changes, final summary; the exit code says how it ended.
+int watch(Client& client, const std::string& id, std::int64_t from, int every, bool json) {
+  evo::ProgressLine progress(stdout, every);
+  std::optional<v1::JobState> state;
+  v1::Job last_job;
+  std::optional<v1::GenerationReport> last_report;
+  evo::client::WatchCallbacks callbacks;
+  callbacks.on_event = [&](const v1::WatchJobEvent& event) {
+    if (json) print_json(event);
+    if (event.has_job()) {
+      last_job = event.job();
+      // a final state is told after the last progress line, below
+      const std::string text = evo::client::state_change_text(event.job(), state);
+      if (!json && !text.empty() && !evo::client::is_final(event.job().state())) progress.note(text);
+      state = event.job().state();
+    } else if (event.has_report()) {
+      last_report = event.report();
+      if (!json) progress.update(evo::client::progress_of(event.report(), last_job.generations_budget()));
+    }
+  };
+  callbacks.on_reconnect = [&](const grpc::Status& s, int attempt) {
+    const std::string text = "evoctl: the watch stream broke (" +
+                             std::string(evo::client::status_code_name(s.error_code())) + ": " + s.error_message() +
+                             "); reconnecting to " + client.address() + ", attempt " + std::to_string(attempt);
+    if (json)
+      std::fprintf(stderr, "%s\n", text.c_str());
+    else
+      progress.note(text);
+  };
+  const grpc::Status s = client.watch_job(id, from, callbacks);
+  if (!s.ok()) return fail(s, client);
+
+  if (!json) {
+    if (last_report) progress.finish(evo::client::progress_of(*last_report, last_job.generations_budget()));
+    std::string summary = evo::client::state_change_text(last_job, std::nullopt);
+    if (!std::isnan(last_job.best_fitness()))
+      summary += "; best " + evo::client::format_fitness(last_job.best_fitness()) + " (bred in generation " +
+                 std::to_string(last_job.best_generation()) + ")";
+    summary += ", " + std::to_string(last_job.generation()) + "/" + std::to_string(last_job.generations_budget()) +
+               " generations, " + std::to_string(last_job.evaluations()) + " evaluations in " +
+               evo::client::format_duration(last_job.running_seconds());
+    std::printf("%s\n", summary.c_str());
+  }
+  switch (last_job.state()) {
+    case v1::JOB_STATE_SUCCEEDED:
+      return evo::client::kExitOk;
+    case v1::JOB_STATE_CANCELLED:
+      return evo::client::kExitCancelled;
+    default:
+      return evo::client::kExitError;
+  }
+}
+
+// a job request that prints the job's new state (cancel, pause, resume)
+using JobCall = grpc::Status (Client::*)(const std::string&, v1::Job*);
+int change_state(Client& client, JobCall call, const std::string& id, bool json) {
+  v1::Job job;
+  if (grpc::Status s = (client.*call)(id, &job); !s.ok())
+    return fail(
+        s, client,
+        s.error_code() == grpc::StatusCode::FAILED_PRECONDITION ? "`evoctl status " + id + "` shows its state" : "");
+  if (json)
+    print_json(job);
+  else
+    std::printf("%s %s%s\n", job.id().c_str(), evo::client::state_name(job.state()).c_str(),
+                job.message().empty() ? "" : (": " + job.message()).c_str());
+  return evo::client::kExitOk;
+}
+
+// a JSON number, or null for what JSON cannot hold
+std::string json_number(double x) {
+  if (!std::isfinite(x)) return "null";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.9g", x);
+  return buf;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Common common;
+  CLI::App app{"evoctl: the command-line client of evod, the evo evolution-strategy service"};
+  app.set_version_flag("--version", std::string("evoctl ") + evo::evo_version());
+  app.require_subcommand(1);
+  app.footer(
+      "Exit codes: 0 ok, 1 error, 2 usage or invalid argument, 3 not found, 4 wrong job state, 5 server not "
+      "reachable, 6 resource exhausted, 7 watched job cancelled. See docs/EVOCTL.md.\n");
+  std::function<int()> command;
+
+  // submit
+  std::string job_file;
+  std::string preset_name;
+  evo::client::SubmitFlags flags;
+  bool submit_watch = false;
+  bool submit_quiet = false;
+  int every = 10;
+  {
+    CLI::App* sub = app.add_subcommand("submit", "submit a job (a JSON job file, a preset, flags on top)");
+    add_common(sub, common);
+    auto* file_opt = sub->add_option("JOB_FILE", job_file, "job file: evo.v1.JobSpec in protobuf's JSON mapping");
+    std::string presets;
+    for (const auto& n : evo::client::preset_names()) presets += (presets.empty() ? "" : ", ") + n;
+    sub->add_option("--preset", preset_name, "start from a named spec: " + presets)->excludes(file_opt);
+    add_optional(sub, "--name", flags.name, "free text shown in listings");
+    sub->add_option("--label", flags.labels, "key=value tag (repeatable)");
+    add_optional(sub, "--task", flags.task, "sphere, rastrigin, rosenbrock, ackley, walk or goal");
+    add_optional(sub, "--dimensions", flags.dimensions, "genes per genome of an analytic task");
+    add_optional(sub, "--robot", flags.robot, "walk, goal: humanoid, quadruped, or a robot file (path or .robot)");
+    add_optional(sub, "--hidden", flags.hidden, "walk, goal: Elman hidden neurons");
+    add_optional(sub, "--episode-seconds", flags.episode_seconds, "walk, goal: simulated seconds per episode");
+    add_optional(sub, "--control-every", flags.control_every, "walk, goal: physics steps per controller step");
+    add_optional(sub, "--goal-trials", flags.goal_trials, "goal: episodes per individual, one destination each");
+    add_optional(sub, "--goal-min-distance", flags.goal_min_distance, "goal: nearest destination, m");
+    add_optional(sub, "--goal-max-distance", flags.goal_max_distance, "goal: farthest destination, m");
+    add_optional(sub, "--population", flags.population, "mu: parents kept each generation");
+    add_optional(sub, "--offspring", flags.offspring, "lambda: offspring bred each generation (0: mu)");
+    add_optional(sub, "--generations", flags.generations, "budget: generations to run");
+    add_optional(sub, "--target-fitness", flags.target_fitness, "budget: stop once the best fitness reaches this");
+    add_optional(sub, "--max-seconds", flags.max_seconds, "budget: stop after this much running time, s");
+    add_optional(sub, "--seed", flags.seed, "job seed: same spec and seed, same champion");
+    add_optional(sub, "--backend", flags.backend, "auto, cpu or cuda");
+    add_optional(sub, "--threads", flags.threads, "CPU threads for the job (0: the server's worker threads)");
+    add_optional(sub, "--crossover-rate", flags.crossover_rate, "probability that a pair recombines");
+    add_optional(sub, "--mutation-rate", flags.mutation_rate, "probability that a gene mutates");
+    add_optional(sub, "--mutation-sigma", flags.mutation_sigma, "std of a mutation, gene units");
+    add_optional(sub, "--elite-fraction", flags.elite_fraction, "fraction of mu kept by rank");
+    add_optional(sub, "--shaping", flags.shaping, "roulette fitness shaping: minmax or rank");
+    add_optional(sub, "--init", flags.init, "initial genes: uniform or normal");
+    add_optional(sub, "--init-sigma", flags.init_sigma, "std of normal initial genes");
+    add_optional(sub, "--lower", flags.lower, "lower gene bound");
+    add_optional(sub, "--upper", flags.upper, "upper gene bound");
+    sub->add_flag("--watch", submit_watch, "then watch the job to its end (exit code as `evoctl watch`)");
+    sub->add_flag("-q,--quiet", submit_quiet, "print only the new job's id (for scripts: ID=$(evoctl submit -q ...))");
+    sub->add_option("--every", every, "with --watch, off a terminal: a progress line every N generations")
+        ->capture_default_str();
+    sub->callback([&] {
+      command = [&] {
+        auto spec = evo::client::build_job_spec(job_file, preset_name, flags);
+        if (!spec) return fail(spec.status());
+        Client client = evo::client::connect(evo::client::server_address(common.server));
+        v1::Job job;
+        if (grpc::Status s = client.submit_job(*spec, &job); !s.ok()) return fail(s, client);
+        if (common.json)
+          print_json(job);
+        else if (submit_quiet)
+          std::printf("%s\n", job.id().c_str());
+        else
+          std::printf("%s\n", evo::client::submitted_text(job).c_str());
+        std::fflush(stdout);
+        if (!submit_watch) return evo::client::kExitOk;
+        return watch(client, job.id(), 0, every, common.json);
+      };
+    });
+  }
+
+  // list
+  std::vector<std::string> list_states;
+  std::vector<std::string> list_labels;
+  int page_size = 0;
+  bool list_all = false;
+  {
+    CLI::App* sub = app.add_subcommand("list", "list jobs, oldest first");
+    add_common(sub, common);
+    sub->add_option("--state", list_states, "only jobs in this state (repeatable): queued, running, paused, ...");
+    sub->add_option("--label", list_labels, "only jobs with this key=value label (repeatable)");
+    sub->add_option("--page-size", page_size, "jobs per page (0: the server's 100)");
+    sub->add_flag("--all", list_all, "follow every page");
+    sub->callback([&] {
+      command = [&] {
+        v1::ListJobsRequest request;
+        for (const auto& text : list_states) {
+          auto state = evo::client::parse_state(text);
+          if (!state) return fail(state.status());
+          request.add_states(*state);
+        }
+        for (const auto& text : list_labels) {
+          auto label = evo::client::parse_label(text);
+          if (!label) return fail(label.status());
+          (*request.mutable_labels())[label->first] = label->second;
+        }
+        request.set_page_size(page_size);
+        Client client = evo::client::connect(evo::client::server_address(common.server));
+        v1::ListJobsResponse response;
+        if (grpc::Status s = client.list_jobs(request, list_all, &response); !s.ok()) return fail(s, client);
+        if (common.json) {
+          print_json(response);
+        } else {
+          std::printf("%s", evo::client::jobs_table(response.jobs(), now_seconds()).c_str());
+          if (!response.next_page_token().empty())
+            std::fprintf(stderr, "evoctl: more jobs on the server: `evoctl list --all` shows every page\n");
+        }
+        return evo::client::kExitOk;
+      };
+    });
+  }
+
+  // status
+  std::string job_id;
+  {
+    CLI::App* sub = app.add_subcommand("status", "show one job's record");
+    add_common(sub, common);
+    sub->add_option("JOB", job_id, "job id, e.g. job-000001")->required();
+    sub->callback([&] {
+      command = [&] {
+        Client client = evo::client::connect(evo::client::server_address(common.server));
+        v1::Job job;
+        if (grpc::Status s = client.get_job(job_id, &job); !s.ok()) return fail(s, client);
+        if (common.json)
+          print_json(job);
+        else
+          std::printf("%s", evo::client::format_job(job, now_seconds()).c_str());
+        return evo::client::kExitOk;
+      };
+    });
+  }
+
+  // watch
+  std::int64_t from_generation = 0;
+  {
+    CLI::App* sub = app.add_subcommand("watch",
+                                       "follow a job's progress to its end (exit 0 succeeded, 1 failed, 7 "
+                                       "cancelled)");
+    add_common(sub, common);
+    sub->add_option("JOB", job_id, "job id")->required();
+    sub->add_option("--from", from_generation, "first generation report to show (0: the whole history)")
+        ->check(CLI::NonNegativeNumber);
+    sub->add_option("--every", every, "off a terminal: a progress line every N generations")->capture_default_str();
+    sub->callback([&] {
+      command = [&] {
+        Client client = evo::client::connect(evo::client::server_address(common.server));
+        return watch(client, job_id, from_generation, every, common.json);
+      };
+    });
+  }
+
+  // history
+  bool csv = false;
+  {
+    CLI::App* sub = app.add_subcommand("history", "a job's stored generation reports, as a table or CSV");
+    add_common(sub, common);
+    sub->add_option("JOB", job_id, "job id")->required();
+    sub->add_flag("--csv", csv, "CSV with a header row of GenerationReport's field names (every field)");
+    sub->add_option("--from", from_generation, "first generation")->check(CLI::NonNegativeNumber);
+    sub->callback([&] {
+      command = [&] {
+        Client client = evo::client::connect(evo::client::server_address(common.server));
+        v1::GetHistoryResponse history;
+        if (grpc::Status s = client.get_history(job_id, from_generation, &history); !s.ok()) return fail(s, client);
+        if (common.json) {
+          print_json(history);
+          return evo::client::kExitOk;
+        }
+        std::printf("%s\n",
+                    csv ? evo::client::history_csv_header().c_str() : evo::client::history_table_header().c_str());
+        for (const auto& r : history.reports())
+          std::printf("%s\n",
+                      csv ? evo::client::history_csv_row(r).c_str() : evo::client::history_table_row(r).c_str());
+        return evo::client::kExitOk;
+      };
+    });
+  }
+
+  // cancel, pause, resume
+  const std::vector<std::tuple<const char*, const char*, JobCall>> state_calls = {
+      {"cancel", "stop a job for good after its current generation", &Client::cancel_job},
+      {"pause", "stop a queued or running job after its current generation, keeping its checkpoint",
+       &Client::pause_job},
+      {"resume", "queue a paused job again; it continues from its checkpoint", &Client::resume_job},
+  };
+  for (const auto& [name, help, call] : state_calls) {
+    CLI::App* sub = app.add_subcommand(name, help);
+    add_common(sub, common);
+    sub->add_option("JOB", job_id, "job id")->required();
+    sub->callback([&, call = call] {
+      command = [&, call] {
+        Client client = evo::client::connect(evo::client::server_address(common.server));
+        return change_state(client, call, job_id, common.json);
+      };
+    });
+  }
+
+  // champion
+  std::string output_path;
+  std::optional<std::int64_t> champion_generation;
+  {
+    CLI::App* sub = app.add_subcommand("champion", "download a job's champion file (checked against its SHA-256)");
+    add_common(sub, common);
+    sub->add_option("JOB", job_id, "job id")->required();
+    sub->add_option("-o,--output", output_path, "file to write (default: JOB.champion.json)");
+    add_optional(sub, "--generation", champion_generation, "the champion as of this generation (default: latest)")
+        ->check(CLI::NonNegativeNumber);
+    sub->callback([&] {
+      command = [&] {
+        const std::string path = output_path.empty() ? job_id + ".champion.json" : output_path;
+        Client client = evo::client::connect(evo::client::server_address(common.server));
+        v1::DownloadChampionRequest request;
+        request.set_id(job_id);
+        if (champion_generation) request.set_generation(*champion_generation);
+        v1::ChampionHeader header;
+        evo::Status local;
+        const grpc::Status s = evo::client::save_champion(client, request, path, &header, &local);
+        if (!local.is_ok()) return fail(local);
+        if (!s.ok())
+          return fail(s, client,
+                      s.error_code() == grpc::StatusCode::NOT_FOUND
+                          ? "`evoctl status " + job_id + "` shows whether the job exists and has a finite fitness yet"
+                          : "");
+        if (common.json)
+          print_json(header);
+        else
+          std::printf("%s\n", evo::client::champion_text(job_id, header, path).c_str());
+        return evo::client::kExitOk;
+      };
+    });
+  }
+
+  // replay
+  std::string champion_file;
+  std::string trajectory_path;
+  {
+    CLI::App* sub = app.add_subcommand("replay", "re-simulate a champion file here (no server) and check its fitness");
+    sub->add_option("FILE", champion_file, "champion file")->required();
+    sub->add_option("--trajectory", trajectory_path,
+                    "walk champion: write body poses per frame (CSV, docs/PHYSICS.md)");
+    add_common(sub, common);  // --server is accepted for uniformity and ignored: a replay is local
+    sub->callback([&] {
+      command = [&] {
+        const auto champion = evo::read_champion(champion_file);
+        if (!champion) return fail(champion.status());
+        const auto r = evo::replay_champion(*champion, trajectory_path);
+        if (!r) return fail(r.status());
+        if (common.json) {
+          std::printf(
+              "{\"task\":\"%s\",\"generation\":%lld,\"fitness\":%s,\"recorded_fitness\":%s,\"identical\":%s,"
+              "\"frames\":%lld}\n",
+              champion->spec.task.c_str(), static_cast<long long>(champion->generation),
+              json_number(r->fitness).c_str(), json_number(champion->fitness).c_str(), r->identical ? "true" : "false",
+              static_cast<long long>(r->frames));
+        } else {
+          std::printf("replay: %s from generation %lld: fitness %.9g, recorded %.9g: %s\n", champion->spec.task.c_str(),
+                      static_cast<long long>(champion->generation), static_cast<double>(r->fitness),
+                      static_cast<double>(champion->fitness), r->identical ? "identical" : "DIFFERENT");
+          if (r->frames > 0)
+            std::printf("trajectory: %lld frames written to %s\n", static_cast<long long>(r->frames),
+                        trajectory_path.c_str());
+        }
+        return r->identical ? evo::client::kExitOk : evo::client::kExitError;
+      };
+    });
+  }
+
+  // info
+  {
+    CLI::App* sub = app.add_subcommand("info", "what the server is and holds");
+    add_common(sub, common);
+    sub->callback([&] {
+      command = [&] {
+        Client client = evo::client::connect(evo::client::server_address(common.server));
+        v1::ServerInfo info;
+        if (grpc::Status s = client.get_server_info(&info); !s.ok()) return fail(s, client);
+        if (common.json)
+          print_json(info);
+        else
+          std::printf("%s", evo::client::format_server_info(info, client.address(), now_seconds()).c_str());
+        return evo::client::kExitOk;
+      };
+    });
+  }
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    // help and version exit 0; every other parse error is a usage error
+    const int rc = app.exit(e);
+    return rc == 0 ? evo::client::kExitOk : evo::client::kExitUsage;
+  }
+  return command ? command() : evo::client::kExitUsage;
+}

@@ -1,0 +1,308 @@
+#include "format.hpp"
+
+#include <google/protobuf/descriptor.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <ctime>
+#include <vector>
+
+#include "evo_client.hpp"
+
+namespace evo::client {
+namespace {
+
+// printf into a std::string
+template <class... Args>
+std::string printf_string(const char* format, Args... args) {
+  char buf[512];
+  std::snprintf(buf, sizeof buf, format, args...);
+  return buf;
+}
+
+// the fewest digits that read back as the same value
+template <class T>
+std::string shortest(T value) {
+  if (std::isnan(value)) return "nan";
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, value);
+  return std::string(buf, r.ptr);
+}
+
+// rows of cells as columns padded to their widest cell, two spaces apart
+std::string table(const std::vector<std::vector<std::string>>& rows) {
+  std::vector<std::size_t> widths;
+  for (const auto& row : rows) {
+    widths.resize(std::max(widths.size(), row.size()), 0);
+    for (std::size_t c = 0; c < row.size(); ++c) widths[c] = std::max(widths[c], row[c].size());
+  }
+  std::string out;
+  for (const auto& row : rows) {
+    std::string line;
+    for (std::size_t c = 0; c < row.size(); ++c) {
+      line += row[c];
+      if (c + 1 < row.size()) line.append(widths[c] - row[c].size() + 2, ' ');
+    }
+    out += line + "\n";
+  }
+  return out;
+}
+
+// "key: value" lines with the values aligned
+class KeyValues {
+ public:
+  void add(std::string key, std::string value) {
+    keys_.push_back(std::move(key));
+    values_.push_back(std::move(value));
+  }
+  std::string str() const {
+    std::size_t width = 0;
+    for (const auto& key : keys_) width = std::max(width, key.size());
+    std::string out;
+    for (std::size_t i = 0; i < keys_.size(); ++i)
+      out += keys_[i] + ":" + std::string(width - keys_[i].size() + 1, ' ') + values_[i] + "\n";
+    return out;
+  }
+
+ private:
+  std::vector<std::string> keys_;
+  std::vector<std::string> values_;
+};
+
+std::string task_of(const v1::JobSpec& spec) { return spec.task().empty() ? "sphere" : spec.task(); }
+
+std::string gen_budget(const v1::Job& job) {
+  const std::string done = job.generation() < 0 ? "-" : std::to_string(job.generation());
+  return done + "/" + std::to_string(job.generations_budget());
+}
+
+}  // namespace
+
+std::string format_fitness(double fitness) {
+  if (std::isnan(fitness)) return "-";
+  return printf_string("%.6g", fitness);
+}
+
+std::string format_duration(double seconds) {
+  if (!std::isfinite(seconds) || seconds < 0.0) return "-";
+  if (seconds < 10.0) return printf_string("%.1fs", seconds);
+  const auto s = static_cast<long long>(seconds);
+  if (s < 60) return printf_string("%llds", s);
+  if (s < 3600) return printf_string("%lldm%02llds", s / 60, s % 60);
+  if (s < 86400) return printf_string("%lldh%02lldm", s / 3600, (s % 3600) / 60);
+  return printf_string("%lldd%02lldh", s / 86400, (s % 86400) / 3600);
+}
+
+std::string format_bytes(std::uint64_t bytes) {
+  static constexpr const char* kUnits[] = {"KiB", "MiB", "GiB", "TiB", "PiB"};
+  if (bytes < 1024) return std::to_string(bytes) + " B";
+  double value = static_cast<double>(bytes) / 1024.0;
+  int unit = 0;
+  while (value >= 1024.0 && unit + 1 < static_cast<int>(std::size(kUnits))) {
+    value /= 1024.0;
+    ++unit;
+  }
+  return printf_string("%.1f %s", value, kUnits[unit]);
+}
+
+bool is_set(const google::protobuf::Timestamp& t) { return t.seconds() != 0 || t.nanos() != 0; }
+
+double epoch_seconds(const google::protobuf::Timestamp& t) {
+  return static_cast<double>(t.seconds()) + 1e-9 * static_cast<double>(t.nanos());
+}
+
+std::string format_time(const google::protobuf::Timestamp& t, double now) {
+  if (!is_set(t)) return "-";
+  const std::time_t seconds = static_cast<std::time_t>(t.seconds());
+  std::tm local{};
+  localtime_r(&seconds, &local);
+  char buf[64];
+  std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M:%S", &local);
+  return std::string(buf) + " (" + format_duration(now - epoch_seconds(t)) + " ago)";
+}
+
+std::string spec_summary(const v1::JobSpec& spec, std::int64_t generations) {
+  // unset fields at the defaults that evo.proto names
+  const std::int64_t budget =
+      generations > 0 ? generations : (spec.budget().has_generations() ? spec.budget().generations() : 100);
+  const int mu = spec.es().has_population() ? spec.es().population() : 100;
+  const int lambda = spec.es().has_offspring() && spec.es().offspring() != 0 ? spec.es().offspring() : mu;
+  std::string text = task_of(spec);
+  if (text == "walk") {
+    if (!spec.walk().robot_file().empty())
+      text += ", robot file (" + format_bytes(spec.walk().robot_file().size()) + ")";
+    else
+      text += ", " + (spec.walk().robot().empty() ? std::string("humanoid") : spec.walk().robot());
+    text += ", " + std::to_string(spec.walk().has_hidden() ? spec.walk().hidden() : 16) + " hidden";
+  } else {
+    text += ", " + std::to_string(spec.has_dimensions() ? spec.dimensions() : 30) + " genes";
+  }
+  text += ", " + std::to_string(mu);
+  if (lambda != mu) text += "+" + std::to_string(lambda);
+  return text + " x " + std::to_string(budget) + " generations";
+}
+
+std::string submitted_text(const v1::Job& job) {
+  std::string text = "submitted " + job.id() + " (" + spec_summary(job.spec(), job.generations_budget()) + ")";
+  if (job.state() != v1::JOB_STATE_QUEUED && job.state() != v1::JOB_STATE_UNSPECIFIED)
+    text += ", " + state_name(job.state());
+  return text;
+}
+
+std::string format_job(const v1::Job& job, double now) {
+  KeyValues items;
+  items.add("id", job.id());
+  if (!job.spec().name().empty()) items.add("name", job.spec().name());
+  if (!job.spec().labels().empty()) {
+    // map order is unspecified: sort the labels for a stable display
+    std::vector<std::string> labels;
+    for (const auto& [k, v] : job.spec().labels()) labels.push_back(k + "=" + v);
+    std::sort(labels.begin(), labels.end());
+    std::string joined;
+    for (const auto& l : labels) joined += (joined.empty() ? "" : ", ") + l;
+    items.add("labels", joined);
+  }
+  items.add("state", state_name(job.state()) + (job.message().empty() ? "" : ": " + job.message()));
+  std::string generation = gen_budget(job);
+  if (job.generations_budget() > 0 && job.generation() >= 0)
+    generation += printf_string(
+        " (%.0f%%)", 100.0 * static_cast<double>(job.generation()) / static_cast<double>(job.generations_budget()));
+  items.add("generation", generation);
+  items.add("best fitness", std::isnan(job.best_fitness())
+                                ? std::string("- (no finite fitness yet)")
+                                : format_fitness(job.best_fitness()) + " (bred in generation " +
+                                      std::to_string(job.best_generation()) + ")");
+  items.add("evaluations", std::to_string(job.evaluations()));
+  items.add("genome", std::to_string(job.genome_length()) + " genes");
+  items.add("backend", job.backend().empty() ? std::string("- (not started)")
+                                             : job.backend() + (job.device().empty() ? "" : " (" + job.device() + ")"));
+  items.add("state bytes", format_bytes(job.state_bytes()));
+  items.add("created", format_time(job.created_at(), now));
+  items.add("started", format_time(job.started_at(), now));
+  items.add("finished", format_time(job.finished_at(), now));
+  items.add("running time", format_duration(job.running_seconds()));
+  items.add("checkpoint", job.checkpoint_generation() < 0
+                              ? std::string("none yet")
+                              : "generation " + std::to_string(job.checkpoint_generation()));
+  items.add("spec", spec_summary(job.spec(), job.generations_budget()));
+  const auto& spec = job.spec();
+  items.add("seed", spec.has_seed() ? std::to_string(spec.seed()) : std::string("1 (default)"));
+  items.add("requested backend", spec.backend().empty() ? std::string("auto (default)") : spec.backend());
+  return items.str();
+}
+
+std::string jobs_table(const google::protobuf::RepeatedPtrField<v1::Job>& jobs, double now) {
+  std::vector<std::vector<std::string>> rows;
+  rows.push_back({"ID", "NAME", "TASK", "STATE", "GEN/BUDGET", "BEST", "BACKEND", "AGE/RUNTIME"});
+  for (const auto& job : jobs) {
+    const std::string age = is_set(job.created_at()) ? format_duration(now - epoch_seconds(job.created_at())) : "-";
+    const std::string runtime = is_set(job.started_at()) ? format_duration(job.running_seconds()) : "-";
+    rows.push_back({job.id(), job.spec().name().empty() ? "-" : job.spec().name(), task_of(job.spec()),
+                    state_name(job.state()), gen_budget(job), format_fitness(job.best_fitness()),
+                    job.backend().empty() ? "-" : job.backend(), age + "/" + runtime});
+  }
+  return table(rows);
+}
+
+std::string format_server_info(const v1::ServerInfo& info, const std::string& address, double now) {
+  KeyValues items;
+  items.add("server", address);
+  items.add("version", info.version());
+  items.add("backends", info.backends() + " (a job with backend auto gets " + info.default_backend() + ")");
+  if (info.device_name().empty()) {
+    items.add("device", "none (no usable GPU)");
+  } else {
+    items.add("device", info.device_name());
+    items.add("device memory", format_bytes(info.device_memory_total()) + " total, " +
+                                   format_bytes(info.device_memory_free()) + " free, " +
+                                   format_bytes(info.device_memory_reserved()) + " reserved by running jobs");
+  }
+  items.add("worker threads", std::to_string(info.worker_threads()));
+  items.add("jobs", std::to_string(info.jobs_running()) + " running (at most " +
+                        std::to_string(info.max_running_jobs()) + " at once), " + std::to_string(info.jobs_queued()) +
+                        " queued, " + std::to_string(info.jobs_paused()) + " paused, " +
+                        std::to_string(info.jobs_total()) + " in all");
+  items.add("started", format_time(info.started_at(), now));
+  items.add("uptime", is_set(info.started_at()) ? format_duration(now - epoch_seconds(info.started_at())) : "-");
+  return items.str();
+}
+
+std::string history_table_header() {
+  return printf_string("%10s %12s %12s %12s %12s %12s %12s %7s %9s %9s %9s", "generation", "evaluations", "best_ever",
+                       "max", "mean", "std", "min", "finite", "elapsed", "es s", "eval s");
+}
+
+std::string history_table_row(const v1::GenerationReport& r) {
+  return printf_string("%10lld %12lld %12.6g %12.6g %12.6g %12.6g %12.6g %7d %9.2f %9.4g %9.4g",
+                       static_cast<long long>(r.generation()), static_cast<long long>(r.evaluations()),
+                       static_cast<double>(r.best_ever()), static_cast<double>(r.max()), r.mean(), r.std(),
+                       static_cast<double>(r.min()), r.finite(), r.elapsed_seconds(), r.es_seconds(),
+                       r.evaluation_seconds());
+}
+
+std::string history_csv_header() {
+  const auto* d = v1::GenerationReport::descriptor();
+  std::string line;
+  for (int i = 0; i < d->field_count(); ++i) line += (i > 0 ? "," : "") + d->field(i)->name();
+  return line;
+}
+
+std::string history_csv_row(const v1::GenerationReport& report) {
+  using google::protobuf::FieldDescriptor;
+  const auto* d = v1::GenerationReport::descriptor();
+  const auto* reflection = v1::GenerationReport::GetReflection();
+  std::string line;
+  for (int i = 0; i < d->field_count(); ++i) {
+    const FieldDescriptor* f = d->field(i);
+    if (i > 0) line += ",";
+    switch (f->cpp_type()) {
+      case FieldDescriptor::CPPTYPE_INT32:
+        line += std::to_string(reflection->GetInt32(report, f));
+        break;
+      case FieldDescriptor::CPPTYPE_INT64:
+        line += std::to_string(reflection->GetInt64(report, f));
+        break;
+      case FieldDescriptor::CPPTYPE_UINT32:
+        line += std::to_string(reflection->GetUInt32(report, f));
+        break;
+      case FieldDescriptor::CPPTYPE_UINT64:
+        line += std::to_string(reflection->GetUInt64(report, f));
+        break;
+      case FieldDescriptor::CPPTYPE_FLOAT:
+        line += shortest(reflection->GetFloat(report, f));
+        break;
+      case FieldDescriptor::CPPTYPE_DOUBLE:
+        line += shortest(reflection->GetDouble(report, f));
+        break;
+      case FieldDescriptor::CPPTYPE_BOOL:
+        line += reflection->GetBool(report, f) ? "true" : "false";
+        break;
+      default:
+        break;  // GenerationReport has only numbers; a later non-numeric field shows empty
+    }
+  }
+  return line;
+}
+
+Progress progress_of(const v1::GenerationReport& r, std::int64_t budget) {
+  const double rate = r.elapsed_seconds() > 0.0 ? static_cast<double>(r.generation()) / r.elapsed_seconds() : 0.0;
+  return Progress{r.generation(), budget, static_cast<double>(r.best_ever()), r.mean(), r.std(), rate};
+}
+
+std::string state_change_text(const v1::Job& job, std::optional<v1::JobState> previous) {
+  if (previous && *previous == job.state()) return "";
+  std::string word = state_name(job.state());
+  if (previous && *previous == v1::JOB_STATE_PAUSED &&
+      (job.state() == v1::JOB_STATE_RUNNING || job.state() == v1::JOB_STATE_QUEUED))
+    word = job.state() == v1::JOB_STATE_RUNNING ? "resumed" : "resumed, queued";
+  return job.id() + " " + word + (job.message().empty() ? "" : ": " + job.message());
+}
+
+std::string champion_text(const std::string& id, const v1::ChampionHeader& h, const std::string& path) {
+  return "champion of " + id + " as of generation " + std::to_string(h.as_of_generation()) + ": fitness " +
+         format_fitness(h.fitness()) + " (bred in generation " + std::to_string(h.bred_generation()) + "), " +
+         std::to_string(h.total_bytes()) + " bytes, sha256 " + h.sha256().substr(0, 12) + "…, written to " + path;
+}
+
+}  // namespace evo::client

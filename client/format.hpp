@@ -1,0 +1,71 @@
+// Human-readable text of evod's messages (evoctl's output), and the CSV of generation reports.
+//
+// Functions that show ages take `now` (seconds since the Unix epoch) so that their output is a pure
+// function of their arguments.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "evo/v1/evo.pb.h"
+#include "progress.hpp"
+
+namespace evo::client {
+
+// A fitness with 6 significant digits; "-" when NaN (no finite fitness yet).
+std::string format_fitness(double fitness);
+
+// A duration, two units at most: "42s", "3m04s", "2h05m", "3d04h"; "-" when negative or not finite.
+std::string format_duration(double seconds);
+
+// A byte count in binary units: "512 B", "1.5 KiB", "12.0 MiB", "79.6 GiB".
+std::string format_bytes(std::uint64_t bytes);
+
+// Whether a timestamp is set (not the zero time).
+bool is_set(const google::protobuf::Timestamp& t);
+
+// Seconds since the Unix epoch.
+double epoch_seconds(const google::protobuf::Timestamp& t);
+
+// A timestamp as local time with its age: "2025-05-01 12:30:05 (3m04s ago)"; "-" when unset.
+std::string format_time(const google::protobuf::Timestamp& t, double now);
+
+// One phrase about a spec, with unset fields at the defaults the proto names:
+// "walk, humanoid, 16 hidden, 30 x 20 generations" or "sphere, 30 genes, 100+200 x 300 generations".
+// `generations` is the job's budget in generations (Job.generations_budget); <= 0: from the spec.
+std::string spec_summary(const v1::JobSpec& spec, std::int64_t generations);
+
+// What `evoctl submit` prints: "submitted job-000001 (walk, humanoid, 16 hidden, 30 x 20 generations)".
+std::string submitted_text(const v1::Job& job);
+
+// A job's record, one "key: value" line per item (`evoctl status`).
+std::string format_job(const v1::Job& job, double now);
+
+// Jobs as an aligned table with the columns ID, NAME, TASK, STATE, GEN/BUDGET, BEST, BACKEND, AGE/RUNTIME.
+std::string jobs_table(const google::protobuf::RepeatedPtrField<v1::Job>& jobs, double now);
+
+// What a server is and holds, one "key: value" line per item (`evoctl info`).
+std::string format_server_info(const v1::ServerInfo& info, const std::string& address, double now);
+
+// The aligned history table: a header, and one row per report (no trailing newlines).
+std::string history_table_header();
+std::string history_table_row(const v1::GenerationReport& report);
+
+// The history CSV: a header of GenerationReport's field names, in field order, and one row per report with
+// every field; floating-point values with the fewest digits that read back the same bits.
+std::string history_csv_header();
+std::string history_csv_row(const v1::GenerationReport& report);
+
+// The numbers of a progress line for a report; the rate is the job's own (generation / elapsed_seconds).
+Progress progress_of(const v1::GenerationReport& report, std::int64_t budget);
+
+// The line `evoctl watch` prints when a job's state is new to it: "job-000001 running", "job-000001
+// resumed" (running again after a pause), "job-000001 queued: waiting for a run slot"; empty when the
+// state is the one seen before.
+std::string state_change_text(const v1::Job& job, std::optional<v1::JobState> previous);
+
+// What `evoctl champion` prints about a downloaded file.
+std::string champion_text(const std::string& id, const v1::ChampionHeader& header, const std::string& path);
+
+}  // namespace evo::client

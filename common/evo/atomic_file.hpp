@@ -1,0 +1,20 @@
+// Files that are replaced whole or not at all, and survive a crash once written.
+#pragma once
+
+#include <string>
+#include <string_view>
+
+#include "evo/status.hpp"
+
+namespace evo {
+
+// Replaces `path` with `bytes` atomically and durably: a temporary file in the same
+// directory is written, fsynced and renamed over `path`, then the directory is fsynced.
+// Readers see the old file or the whole new one, never a part; on failure the temporary
+// file is removed and `path` is left as it was.
+Status write_file_atomically(const std::string& path, std::string_view bytes);
+
+// The whole contents of `path`.
+Expected<std::string> read_file(const std::string& path);
+
+}  // namespace evo

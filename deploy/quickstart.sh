@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# The main job, end to end, on a fresh Debian 12 machine (the README's first command):
+# installs the packages, builds, starts evod with its defaults in the background, submits the
+# paper's humanoid walk, watches it to the end, downloads the champion, replays it (writing its
+# trajectory) and stops evod. About two minutes of evolution on 2 cores, after the build.
+#   deploy/quickstart.sh [PRESET]     (default humanoid-walk; evoctl submit --help lists presets)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+preset=${1:-humanoid-walk}
+
+deploy/install-deps.sh
+cmake -S . -B build -G Ninja
+cmake --build build
+
+# evod with its defaults (127.0.0.1:7433, state in ~/.local/state/evod); its log goes to evod.log
+build/bin/evod 2>evod.log >evod.out &
+evod=$!
+trap 'kill -TERM $evod 2>/dev/null; wait $evod 2>/dev/null || true' EXIT
+for _ in $(seq 100); do grep -q 'listening on' evod.out 2>/dev/null && break; sleep 0.1; done
+grep -q 'listening on' evod.out || { echo "quickstart: evod did not start; see evod.log" >&2; exit 1; }
+
+id=$(build/bin/evoctl submit -q --preset "$preset")
+echo "quickstart: submitted $id ($preset); watching it"
+build/bin/evoctl watch "$id"
+build/bin/evoctl champion "$id" -o "$preset.champion.json"
+build/bin/evoctl replay "$preset.champion.json" --trajectory "$preset.trajectory.csv"
+echo "quickstart: champion in $preset.champion.json, its trajectory in $preset.trajectory.csv; evod log in evod.log"

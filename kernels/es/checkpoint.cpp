@@ -1,0 +1,227 @@
+#include "es/checkpoint.hpp"
+
+#include <bit>
+#include <cstdio>
+#include <cstring>
+#include <type_traits>
+#include <vector>
+
+#include "evo/atomic_file.hpp"
+
+namespace evo::es {
+namespace {
+
+constexpr std::size_t kHeaderBytes = 24;  // magic, version, reserved, file size
+constexpr std::size_t kChecksumBytes = 8;
+
+// Little-endian encoding of the checkpoint's numbers into a byte string.
+class Writer {
+ public:
+  explicit Writer(std::size_t size) { out_.reserve(size); }
+
+  template <class T>
+  void put(T value) {
+    static_assert(std::is_arithmetic_v<T> && (sizeof(T) == 4 || sizeof(T) == 8));
+    using U = std::conditional_t<sizeof(T) == 4, std::uint32_t, std::uint64_t>;
+    const U bits = std::bit_cast<U>(value);
+    for (std::size_t b = 0; b < sizeof(U); ++b) out_.push_back(static_cast<char>((bits >> (8 * b)) & 0xFFu));
+  }
+
+  template <class T>
+  void put_array(const std::vector<T>& values) {
+    put(static_cast<std::uint64_t>(values.size()));
+    if constexpr (std::endian::native == std::endian::little) {
+      out_.append(reinterpret_cast<const char*>(values.data()), values.size() * sizeof(T));
+    } else {
+      for (T v : values) put(v);
+    }
+  }
+
+  std::string& bytes() { return out_; }
+
+ private:
+  std::string out_;
+};
+
+// Little-endian decoding, refusing to read past `end`.
+class Reader {
+ public:
+  Reader(std::string_view bytes, std::size_t pos, std::size_t end) : bytes_(bytes), pos_(pos), end_(end) {}
+
+  template <class T>
+  bool get(T& value) {
+    using U = std::conditional_t<sizeof(T) == 4, std::uint32_t, std::uint64_t>;
+    if (end_ - pos_ < sizeof(U)) return false;
+    U bits = 0;
+    for (std::size_t b = 0; b < sizeof(U); ++b) {
+      bits |= static_cast<U>(static_cast<unsigned char>(bytes_[pos_ + b])) << (8 * b);
+    }
+    pos_ += sizeof(U);
+    value = std::bit_cast<T>(bits);
+    return true;
+  }
+
+  // false, with `count` set, when the array would overrun the data
+  template <class T>
+  bool get_array(std::vector<T>& values, std::uint64_t& count) {
+    count = 0;
+    if (!get(count) || count > (end_ - pos_) / sizeof(T)) return false;
+    values.resize(static_cast<std::size_t>(count));
+    if constexpr (std::endian::native == std::endian::little) {
+      std::memcpy(values.data(), bytes_.data() + pos_, values.size() * sizeof(T));
+      pos_ += values.size() * sizeof(T);
+    } else {
+      for (T& v : values) get(v);
+    }
+    return true;
+  }
+
+  std::size_t pos() const { return pos_; }
+
+ private:
+  std::string_view bytes_;
+  std::size_t pos_, end_;
+};
+
+std::string hex(std::uint64_t x) {
+  char text[19];
+  std::snprintf(text, sizeof text, "0x%016llx", static_cast<unsigned long long>(x));
+  return text;
+}
+
+// The arrays in file order, with their names.
+template <class S, class F>
+void for_each_array(S& s, F f) {
+  f("parent_slot", s.parent_slot);
+  f("parent_fitness", s.parent_fitness);
+  f("parent_genes", s.parent_genes);
+  f("plan_a", s.plan_a);
+  f("plan_b", s.plan_b);
+  f("plan_cut", s.plan_cut);
+  f("offspring_slot", s.offspring_slot);
+  f("offspring_fitness", s.offspring_fitness);
+  f("offspring_genes", s.offspring_genes);
+  f("champion_genes", s.champion_genes);
+  f("spare_slot", s.spare_slot);
+  f("spare_genes", s.spare_genes);
+}
+
+}  // namespace
+
+std::uint64_t fnv1a64(std::string_view bytes) {
+  std::uint64_t h = 0xcbf29ce484222325ull;
+  for (char c : bytes) {
+    h ^= static_cast<unsigned char>(c);
+    h *= 0x100000001b3ull;
+  }
+  return h;
+}
+
+std::string encode_checkpoint(const Snapshot& s) {
+  // header, with the size known in advance
+  std::size_t size = kHeaderBytes + 8 + 16 + 60 + kChecksumBytes;
+  for_each_array(s, [&](const char*, const auto& a) { size += 8 + a.size() * sizeof(a[0]); });
+  Writer w(size);
+  w.bytes().append(kCheckpointMagic, sizeof kCheckpointMagic);
+  w.put(kCheckpointVersion);
+  w.put(std::uint32_t{0});
+  w.put(static_cast<std::uint64_t>(size));
+
+  // scalars, field by field (no struct padding reaches the file)
+  w.put(s.generation);
+  w.put(s.champion.slot);
+  w.put(s.champion.fitness);
+  w.put(s.champion.generation);
+  const GenerationStats& t = s.stats;
+  w.put(t.generation);
+  w.put(t.evaluations);
+  w.put(t.max);
+  w.put(t.min);
+  w.put(t.mean);
+  w.put(t.std);
+  w.put(t.finite);
+  w.put(t.best_entry);
+  w.put(t.best_ever);
+  w.put(t.best_ever_generation);
+
+  // arrays, then the checksum of everything before it
+  for_each_array(s, [&](const char*, const auto& a) { w.put_array(a); });
+  w.put(fnv1a64(w.bytes()));
+  return std::move(w.bytes());
+}
+
+Expected<Snapshot> decode_checkpoint(std::string_view bytes, const std::string& name) {
+  const auto refuse = [&](const std::string& what) { return invalid_argument("checkpoint " + name + " " + what); };
+  const std::size_t n = bytes.size();
+
+  // what the file is, and whether it is whole
+  const std::size_t magic_bytes = n < sizeof kCheckpointMagic ? n : sizeof kCheckpointMagic;
+  if (bytes.substr(0, magic_bytes) != std::string_view(kCheckpointMagic, magic_bytes)) {
+    return refuse("is not an evo checkpoint: it does not start with \"EVOCKPT1\"");
+  }
+  if (n < kHeaderBytes + kChecksumBytes) {
+    return refuse("is truncated: " + std::to_string(n) + " bytes, fewer than a checkpoint's header and checksum (" +
+                  std::to_string(kHeaderBytes + kChecksumBytes) + ")");
+  }
+  Reader header(bytes, sizeof kCheckpointMagic, kHeaderBytes);
+  std::uint32_t version = 0;
+  std::uint32_t reserved = 0;
+  std::uint64_t size = 0;
+  header.get(version);
+  header.get(reserved);
+  header.get(size);
+  if (version != kCheckpointVersion) {
+    return refuse("has format version " + std::to_string(version) + ", which this build does not read: must be " +
+                  std::to_string(kCheckpointVersion));
+  }
+  if (n < size) {
+    return refuse("is truncated: " + std::to_string(n) + " bytes of the " + std::to_string(size) +
+                  " its header announces");
+  }
+  if (n > size) {
+    return refuse("has " + std::to_string(n) + " bytes, more than the " + std::to_string(size) +
+                  " its header announces");
+  }
+  std::uint64_t stored = 0;
+  Reader(bytes, n - kChecksumBytes, n).get(stored);
+  const std::uint64_t computed = fnv1a64(bytes.substr(0, n - kChecksumBytes));
+  if (stored != computed) {
+    return refuse("is corrupt: its checksum is " + hex(stored) + " but its bytes hash to " + hex(computed) +
+                  " (FNV-1a 64)");
+  }
+
+  // the snapshot
+  Snapshot s;
+  Reader r(bytes, kHeaderBytes, n - kChecksumBytes);
+  GenerationStats& t = s.stats;
+  const bool scalars = r.get(s.generation) && r.get(s.champion.slot) && r.get(s.champion.fitness) &&
+                       r.get(s.champion.generation) && r.get(t.generation) && r.get(t.evaluations) && r.get(t.max) &&
+                       r.get(t.min) && r.get(t.mean) && r.get(t.std) && r.get(t.finite) && r.get(t.best_entry) &&
+                       r.get(t.best_ever) && r.get(t.best_ever_generation);
+  if (!scalars) return refuse("is malformed: it ends inside its scalar fields");
+  Status arrays = Status::ok();
+  for_each_array(s, [&](const char* field, auto& a) {
+    std::uint64_t count = 0;
+    if (arrays.is_ok() && !r.get_array(a, count)) {
+      arrays = refuse(std::string("is malformed: array ") + field + " of " + std::to_string(count) +
+                      " elements runs past the end of the data");
+    }
+  });
+  EVO_RETURN_IF_ERROR(arrays);
+  if (r.pos() != n - kChecksumBytes) {
+    return refuse("is malformed: " + std::to_string(n - kChecksumBytes - r.pos()) + " bytes follow its last array");
+  }
+  return s;
+}
+
+Status write_checkpoint(const std::string& path, const Snapshot& s) {
+  return write_file_atomically(path, encode_checkpoint(s));
+}
+
+Expected<Snapshot> read_checkpoint(const std::string& path) {
+  auto bytes = read_file(path);
+  if (!bytes) return bytes.status();
+  return decode_checkpoint(*bytes, path);
+}
+
+}  // namespace evo::es

@@ -1,0 +1,53 @@
+// Checkpoint files: an engine's Snapshot on disk, so that a job resumes after a crash
+// exactly as if never interrupted (Engine::restore), on either backend.
+//
+// Format (version 1), every number little-endian, no padding:
+//
+//   offset  size  field
+//        0     8  magic "EVOCKPT1"
+//        8     4  u32 format version (1)
+//       12     4  u32 reserved, 0
+//       16     8  u64 file size in bytes, this header and the checksum included
+//       24     8  i64 generation
+//       32    16  champion: i32 slot, f32 fitness, i64 generation
+//       48    60  stats: i64 generation, i64 evaluations, f32 max, f32 min, f64 mean, f64 std,
+//                 i32 finite, i32 best_entry, f32 best_ever, i64 best_ever_generation
+//      108        the arrays of Snapshot, each a u64 element count then its elements
+//                 (i32 or f32, 4 bytes each), in this order: parent_slot, parent_fitness,
+//                 parent_genes, plan_a, plan_b, plan_cut, offspring_slot, offspring_fitness,
+//                 offspring_genes, champion_genes, spare_slot, spare_genes
+//    end-8     8  u64 FNV-1a (64-bit) of every byte before it
+//
+// Floats are stored as their IEEE-754 bits, so NaNs and -0 survive. The file does not
+// name its job: whoever keeps it keeps the job spec beside it, and restore checks sizes.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+
+#include "es/engine.hpp"
+#include "evo/status.hpp"
+
+namespace evo::es {
+
+inline constexpr char kCheckpointMagic[8] = {'E', 'V', 'O', 'C', 'K', 'P', 'T', '1'};
+inline constexpr std::uint32_t kCheckpointVersion = 1;
+
+// The checkpoint file's bytes for a snapshot.
+std::string encode_checkpoint(const Snapshot& s);
+
+// The snapshot in a checkpoint file's bytes; `name` (the file) is quoted in errors, which
+// say what is wrong: magic, version, size, checksum, or an array that overruns the file.
+Expected<Snapshot> decode_checkpoint(std::string_view bytes, const std::string& name);
+
+// Writes the snapshot to `path` atomically and durably (evo/atomic_file.hpp).
+Status write_checkpoint(const std::string& path, const Snapshot& s);
+
+// Reads and checks a checkpoint file; restore then checks it against the job.
+Expected<Snapshot> read_checkpoint(const std::string& path);
+
+// 64-bit FNV-1a of `bytes`.
+std::uint64_t fnv1a64(std::string_view bytes);
+
+}  // namespace evo::es

@@ -1,0 +1,139 @@
+#include "jobs/job_runner.hpp"
+
+#include <chrono>
+#include <memory>
+
+#include "evo/champion.hpp"
+#include "sim/walk_task.hpp"
+
+namespace evo::jobs {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+v1::GenerationReport make_report(const es::GenerationStats& s) {
+  v1::GenerationReport r;
+  r.set_generation(s.generation);
+  r.set_evaluations(s.evaluations);
+  r.set_max(s.max);
+  r.set_min(s.min);
+  r.set_mean(s.mean);
+  r.set_std(s.std);
+  r.set_finite(s.finite);
+  r.set_best_ever(s.best_ever);
+  r.set_best_ever_generation(s.best_ever_generation);
+  return r;
+}
+
+// The budget limit that `stats` has reached, or nullptr.
+const char* budget_reached(const JobModel& m, const es::GenerationStats& stats, double running_seconds) {
+  if (stats.generation >= m.generations) return "generations";
+  if (m.target_fitness && stats.best_ever >= *m.target_fitness) return "target_fitness";
+  if (m.max_seconds && running_seconds >= *m.max_seconds) return "max_seconds";
+  return nullptr;
+}
+
+}  // namespace
+
+Expected<RunResult> run_job(const RunSetup& setup, RunHooks& hooks) {
+  const JobModel& m = setup.model;
+  std::unique_ptr<sim::WalkEvaluator> walk;
+  if (is_robot_task(m.kind)) {
+    auto created = sim::WalkEvaluator::create(m, setup.threads);
+    if (!created) return created.status();
+    walk = std::move(*created);
+  }
+  JobModel run_model = m;
+  run_model.threads = setup.threads;
+  auto made = es::make_engine(run_model, {}, walk.get());
+  if (!made) return made.status();
+  es::Engine& engine = **made;
+  hooks.started(engine.backend(), engine.device(), es::state_bytes(es::es_constants(m)));
+
+  const Clock::time_point run_start = Clock::now();
+  const auto running = [&] { return setup.running_seconds + seconds_since(run_start); };
+  // the champion file is rewritten only when the champion changes
+  std::int64_t saved_champion_generation = -1;
+  float saved_champion_fitness = 0.0f;
+  const auto checkpoint = [&](bool final) -> Status {
+    auto snap = engine.snapshot();
+    if (!snap) return snap.status();
+    std::string champion;
+    const es::Champion& c = snap->champion;
+    if (c.slot >= 0 && (final || c.generation != saved_champion_generation || c.fitness != saved_champion_fitness)) {
+      champion = format_champion({m.spec, engine.backend(), c.generation, c.fitness, snap->champion_genes, setup.id});
+      saved_champion_generation = c.generation;
+      saved_champion_fitness = c.fitness;
+    }
+    return hooks.checkpoint(*snap, champion, final);
+  };
+
+  // the physics part of a report: what the walk evaluator did since `before`
+  const auto add_physics = [&](v1::GenerationReport& report, const sim::EpisodeStats& before) {
+    if (!walk) return;
+    const sim::EpisodeStats& after = walk->totals();
+    report.set_physics_seconds(report.evaluation_seconds());
+    report.set_episodes(after.episodes - before.episodes);
+    report.set_falls(after.falls - before.falls);
+    report.set_blow_ups(after.blow_ups - before.blow_ups);
+    report.set_physics_steps(after.steps - before.steps);
+  };
+
+  es::GenerationStats stats{};
+  if (setup.resume) {
+    EVO_RETURN_IF_ERROR(engine.restore(*setup.resume));
+    stats = setup.resume->stats;
+    saved_champion_generation = setup.resume->champion.generation;  // kept with that checkpoint
+    saved_champion_fitness = setup.resume->champion.fitness;
+  } else {
+    const Clock::time_point t = Clock::now();
+    auto first = engine.start();
+    if (!first) return first.status();
+    stats = *first;
+    v1::GenerationReport report = make_report(stats);
+    report.set_elapsed_seconds(running());
+    report.set_evaluation_seconds(seconds_since(t));  // generation 0 is drawing and evaluating
+    add_physics(report, {});
+    EVO_RETURN_IF_ERROR(hooks.generation_done(report));
+    EVO_RETURN_IF_ERROR(checkpoint(false));
+  }
+
+  std::int64_t checkpointed = stats.generation;
+  while (true) {
+    if (const char* limit = budget_reached(m, stats, running())) {
+      EVO_RETURN_IF_ERROR(checkpoint(true));
+      return RunResult{StopRequest::kNone, limit};
+    }
+    if (const StopRequest stop = hooks.stop_requested(); stop != StopRequest::kNone) {
+      if (stop == StopRequest::kCancel || checkpointed != stats.generation) {
+        EVO_RETURN_IF_ERROR(checkpoint(stop == StopRequest::kCancel));
+      }
+      return RunResult{stop, ""};
+    }
+
+    const sim::EpisodeStats before = walk ? walk->totals() : sim::EpisodeStats{};
+    const Clock::time_point t0 = Clock::now();
+    EVO_RETURN_IF_ERROR(engine.ask());
+    const Clock::time_point t1 = Clock::now();
+    EVO_RETURN_IF_ERROR(engine.evaluate());
+    const Clock::time_point t2 = Clock::now();
+    auto told = engine.tell();
+    if (!told) return told.status();
+    stats = *told;
+
+    v1::GenerationReport report = make_report(stats);
+    report.set_elapsed_seconds(running());
+    report.set_es_seconds(std::chrono::duration<double>(t1 - t0).count() + seconds_since(t2));
+    report.set_evaluation_seconds(std::chrono::duration<double>(t2 - t1).count());
+    add_physics(report, before);
+    EVO_RETURN_IF_ERROR(hooks.generation_done(report));
+    if (stats.generation % setup.checkpoint_every == 0) {
+      EVO_RETURN_IF_ERROR(checkpoint(false));
+      checkpointed = stats.generation;
+    }
+  }
+}
+
+}  // namespace evo::jobs

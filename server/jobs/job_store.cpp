@@ -1,0 +1,235 @@
+#include "jobs/job_store.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+
+#include <spdlog/spdlog.h>
+#include "es/checkpoint.hpp"
+#include "evo/atomic_file.hpp"
+
+namespace evo::store {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr char kJobFile[] = "/job.pb";
+constexpr char kHistoryFile[] = "/history.pb";
+constexpr char kCheckpointFile[] = "/checkpoint.bin";
+constexpr char kChampionsDir[] = "/champions";
+
+Status io_error(const std::string& what, const std::string& path) {
+  return unavailable(what + " " + path + ": " + std::strerror(errno));
+}
+
+bool is_final(v1::JobState s) {
+  return s == v1::JOB_STATE_SUCCEEDED || s == v1::JOB_STATE_FAILED || s == v1::JOB_STATE_CANCELLED;
+}
+
+// history.pb frames: a 4-byte little-endian length, then that many bytes of a GenerationReport
+std::string frame(const v1::GenerationReport& r) {
+  const std::string body = r.SerializeAsString();
+  const auto n = static_cast<std::uint32_t>(body.size());
+  std::string out(4, '\0');
+  for (int i = 0; i < 4; ++i) out[i] = static_cast<char>((n >> (8 * i)) & 0xffu);
+  return out + body;
+}
+
+// the complete frames of `bytes`; a torn last frame (crash mid-append) is dropped
+std::vector<v1::GenerationReport> unframe(const std::string& bytes) {
+  std::vector<v1::GenerationReport> reports;
+  std::size_t at = 0;
+  while (at + 4 <= bytes.size()) {
+    std::uint32_t n = 0;
+    for (int i = 0; i < 4; ++i) n |= static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[at + i])) << (8 * i);
+    if (at + 4 + n > bytes.size()) break;
+    v1::GenerationReport r;
+    if (!r.ParseFromArray(bytes.data() + at + 4, static_cast<int>(n))) break;
+    reports.push_back(std::move(r));
+    at += 4 + n;
+  }
+  return reports;
+}
+
+Status sync_file(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return errno == ENOENT ? Status::ok() : io_error("cannot open", path);
+  const int rc = ::fsync(fd);
+  ::close(fd);
+  return rc == 0 ? Status::ok() : io_error("cannot fsync", path);
+}
+
+std::string champion_name(std::int64_t as_of) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%012lld.json", static_cast<long long>(as_of));
+  return buf;
+}
+
+// generations of the champion files of a job, ascending
+std::vector<std::int64_t> champion_generations(const std::string& dir) {
+  std::vector<std::int64_t> gens;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.size() == 17 && name.ends_with(".json")) gens.push_back(std::stoll(name.substr(0, 12)));
+  }
+  std::sort(gens.begin(), gens.end());
+  return gens;
+}
+
+}  // namespace
+
+std::string job_id(std::int64_t n) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "job-%06lld", static_cast<long long>(n));
+  return buf;
+}
+
+Expected<std::unique_ptr<JobStore>> JobStore::open(const std::string& dir) {
+  std::error_code ec;
+  fs::create_directories(dir + "/jobs", ec);
+  if (ec) return unavailable("cannot create the state directory " + dir + "/jobs: " + ec.message());
+  if (::access((dir + "/jobs").c_str(), W_OK) != 0) return io_error("cannot write the state directory", dir);
+  return std::unique_ptr<JobStore>(new JobStore(dir));
+}
+
+std::string JobStore::next_id() { return job_id(++last_id_); }
+
+Expected<std::vector<StoredJob>> JobStore::recover() {
+  std::vector<std::string> ids;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(dir_ + "/jobs", ec)) {
+    const std::string name = entry.path().filename().string();
+    if (!entry.is_directory() || !name.starts_with("job-")) continue;
+    ids.push_back(name);
+    last_id_ = std::max<std::int64_t>(last_id_, std::atoll(name.c_str() + 4));
+  }
+  if (ec) return unavailable("cannot list " + dir_ + "/jobs: " + ec.message());
+  std::sort(ids.begin(), ids.end());
+  std::vector<StoredJob> jobs;
+  for (const auto& id : ids) {
+    auto one = recover_one(id);
+    if (!one) {
+      StoredJob broken;
+      broken.job.set_id(id);
+      broken.job.set_state(v1::JOB_STATE_FAILED);
+      broken.job.set_message("evod could not recover this job: " + one.status().message());
+      broken.job.set_generation(-1);
+      broken.job.set_checkpoint_generation(-1);
+      jobs.push_back(std::move(broken));
+      continue;
+    }
+    jobs.push_back(std::move(*one));
+  }
+  return jobs;
+}
+
+Expected<StoredJob> JobStore::recover_one(const std::string& id) {
+  const std::string dir = job_dir(id);
+  StoredJob stored;
+  auto record = read_file(dir + kJobFile);
+  if (!record) return record.status();
+  if (!stored.job.ParseFromString(*record)) return internal_error(dir + kJobFile + " is not a Job record");
+  auto history = read_file(dir + kHistoryFile);
+  std::vector<v1::GenerationReport> reports = history ? unframe(*history) : std::vector<v1::GenerationReport>{};
+  if (is_final(stored.job.state())) {
+    stored.history = std::move(reports);
+    return stored;
+  }
+
+  // a live job continues from its checkpoint; anything later is recomputed
+  std::int64_t resume_after = -1;
+  if (fs::exists(dir + kCheckpointFile)) {
+    auto snapshot = es::read_checkpoint(dir + kCheckpointFile);
+    if (snapshot) {
+      resume_after = snapshot->generation;
+      stored.checkpoint = std::move(*snapshot);
+    } else {
+      spdlog::warn("{}: checkpoint unusable, the job starts again from generation 0: {}", id,
+                   snapshot.status().message());
+    }
+  }
+  for (auto& r : reports) {
+    if (r.generation() > resume_after) break;
+    if (r.generation() != static_cast<std::int64_t>(stored.history.size())) {
+      return internal_error(dir + kHistoryFile + " skips from generation " + std::to_string(stored.history.size()) +
+                            " to " + std::to_string(r.generation()));
+    }
+    stored.history.push_back(std::move(r));
+  }
+  if (static_cast<std::int64_t>(stored.history.size()) != resume_after + 1) {
+    return internal_error(dir + kHistoryFile + " ends at generation " + std::to_string(stored.history.size() - 1) +
+                          ", before its checkpoint's " + std::to_string(resume_after));
+  }
+  std::string kept;
+  for (const auto& r : stored.history) kept += frame(r);
+  EVO_RETURN_IF_ERROR(write_file_atomically(dir + kHistoryFile, kept));
+  for (const std::int64_t g : champion_generations(dir + kChampionsDir)) {
+    if (g > resume_after) fs::remove(dir + kChampionsDir + "/" + champion_name(g));
+  }
+  return stored;
+}
+
+Status JobStore::create(const v1::Job& job) {
+  const std::string dir = job_dir(job.id());
+  std::error_code ec;
+  fs::create_directories(dir + kChampionsDir, ec);
+  if (ec) return unavailable("cannot create " + dir + ": " + ec.message());
+  const Status s = save_job(job);
+  if (!s.is_ok()) fs::remove_all(dir, ec);  // nothing half-written for a job that was not accepted
+  return s;
+}
+
+Status JobStore::save_job(const v1::Job& job) {
+  return write_file_atomically(job_dir(job.id()) + kJobFile, job.SerializeAsString());
+}
+
+Status JobStore::append_report(const std::string& id, const v1::GenerationReport& report) {
+  const std::string path = job_dir(id) + kHistoryFile;
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (fd < 0) return io_error("cannot open", path);
+  const std::string bytes = frame(report);
+  const ssize_t n = ::write(fd, bytes.data(), bytes.size());
+  const Status s = n == static_cast<ssize_t>(bytes.size()) ? Status::ok() : io_error("cannot append to", path);
+  ::close(fd);
+  return s;
+}
+
+Status JobStore::save_checkpoint(const std::string& id, const es::Snapshot& snapshot) {
+  EVO_RETURN_IF_ERROR(sync_file(job_dir(id) + kHistoryFile));
+  return es::write_checkpoint(job_dir(id) + kCheckpointFile, snapshot);
+}
+
+Status JobStore::seal(const std::string& id) {
+  EVO_RETURN_IF_ERROR(sync_file(job_dir(id) + kHistoryFile));
+  std::error_code ec;
+  fs::remove(job_dir(id) + kCheckpointFile, ec);
+  return Status::ok();
+}
+
+Status JobStore::save_champion(const std::string& id, std::int64_t as_of, const std::string& bytes) {
+  return write_file_atomically(job_dir(id) + kChampionsDir + "/" + champion_name(as_of), bytes);
+}
+
+Expected<std::pair<std::int64_t, std::string>> JobStore::load_champion(const std::string& id,
+                                                                       std::optional<std::int64_t> as_of) const {
+  const std::string dir = job_dir(id) + kChampionsDir;
+  std::optional<std::int64_t> pick;
+  for (const std::int64_t g : champion_generations(dir)) {
+    if (!as_of || g <= *as_of) pick = g;
+  }
+  if (!pick) {
+    return Status{StatusCode::kFailedPrecondition,
+                  as_of ? id + " has no champion kept at or before generation " + std::to_string(*as_of)
+                        : id + " has no champion yet"};
+  }
+  auto bytes = read_file(dir + "/" + champion_name(*pick));
+  if (!bytes) return bytes.status();
+  return std::make_pair(*pick, std::move(*bytes));
+}
+
+}  // namespace evo::store

@@ -1,0 +1,74 @@
+// Durable state of every job evod has accepted, one directory per job:
+//
+//   STATE_DIR/jobs/job-000042/
+//     job.pb         the Job record (binary protobuf), replaced atomically on every state change
+//     history.pb     one length-delimited GenerationReport per generation, appended; fsynced
+//                    before each checkpoint, so reports up to the checkpoint are durable
+//     checkpoint.bin the engine state at the last checkpoint (kernels/es/checkpoint.hpp), atomic
+//     champions/G.json  the champion file as of generation G (at checkpoints and at the end)
+//
+// Recovery trusts the checkpoint: history beyond it and champions after it are dropped, and the
+// job recomputes those generations, which determinism makes identical.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "es/engine.hpp"
+#include "evo/status.hpp"
+#include "evo/v1/evo.pb.h"
+
+namespace evo::store {
+
+// A job as found on disk by recover().
+struct StoredJob {
+  v1::Job job;
+  std::vector<v1::GenerationReport> history;  // generations 0 .. checkpoint, or empty
+  std::optional<es::Snapshot> checkpoint;
+};
+
+// The state directory.
+class JobStore {
+ public:
+  // Opens (creating) `dir`; fails when it cannot be written.
+  static Expected<std::unique_ptr<JobStore>> open(const std::string& dir);
+
+  // Every job in the directory, oldest first, cut back to its last checkpoint (see above).
+  // A job whose files are unreadable is returned FAILED with the reason, never dropped.
+  Expected<std::vector<StoredJob>> recover();
+
+  // A fresh id, one more than any the directory has held.
+  std::string next_id();
+
+  // Creates the job's directory and writes its first record.
+  Status create(const v1::Job& job);
+  // Replaces the job's record.
+  Status save_job(const v1::Job& job);
+  // Appends one generation report (not yet fsynced).
+  Status append_report(const std::string& id, const v1::GenerationReport& report);
+  // Makes the reports durable, then writes the checkpoint atomically.
+  Status save_checkpoint(const std::string& id, const es::Snapshot& snapshot);
+  // For a job that has ended: makes its history durable and removes its checkpoint.
+  Status seal(const std::string& id);
+  // Writes the champion file as of generation `as_of`.
+  Status save_champion(const std::string& id, std::int64_t as_of, const std::string& bytes);
+  // The latest champion file at or before `as_of` (unset: the latest), and its generation.
+  Expected<std::pair<std::int64_t, std::string>> load_champion(const std::string& id,
+                                                               std::optional<std::int64_t> as_of) const;
+
+ private:
+  explicit JobStore(std::string dir) : dir_(std::move(dir)) {}
+  std::string job_dir(const std::string& id) const { return dir_ + "/jobs/" + id; }
+  Expected<StoredJob> recover_one(const std::string& id);
+
+  std::string dir_;
+  std::int64_t last_id_ = 0;
+};
+
+// The id of job number n: "job-000042".
+std::string job_id(std::int64_t n);
+
+}  // namespace evo::store

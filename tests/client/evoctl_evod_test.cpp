@@ -1,0 +1,106 @@
+// evoctl against a real evod on a loopback port: the commands a user types, their output and
+// their exit codes.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <string>
+
+#include "evo/champion.hpp"
+#include "evo_client.hpp"
+#include "run_command.hpp"
+#include "server/evod_process.hpp"
+
+namespace evo {
+namespace {
+
+using testing::EvodProcess;
+using testing::TempDir;
+
+using testing::Outcome;
+
+Outcome evoctl(const EvodProcess& evod, const std::string& args) {
+  return testing::run_command(std::string(EVOCTL_PATH) + " " + args + " --server " + evod.address());
+}
+
+std::string trimmed(std::string s) {
+  while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
+  return s;
+}
+
+class EvoctlEvod : public ::testing::Test {
+ protected:
+  void SetUp() override { ASSERT_TRUE(evod_.start()); }
+  TempDir dir_;
+  EvodProcess evod_{dir_.path() + "/state", {"--worker-threads", "2"}};
+};
+
+TEST_F(EvoctlEvod, SubmitWatchDownloadAndReplayAChampion) {
+  const Outcome submitted = evoctl(evod_, "submit -q --preset sphere --generations 15 --population 12 --seed 3");
+  ASSERT_EQ(submitted.exit_code, 0) << submitted.output;
+  const std::string id = trimmed(submitted.output);
+  EXPECT_EQ(id, "job-000001");
+
+  // watch to the end: the last progress line reached the budget; exit 0 for a succeeded job
+  const Outcome watched = evoctl(evod_, "watch " + id + " --every 5");
+  EXPECT_EQ(watched.exit_code, 0) << watched.output;
+  EXPECT_NE(watched.output.find("15/15"), std::string::npos) << watched.output;
+  EXPECT_NE(watched.output.find("100%"), std::string::npos) << watched.output;
+
+  // status, history as CSV (a header and one row per generation 0..15), the listing
+  const Outcome status = evoctl(evod_, "status " + id);
+  EXPECT_EQ(status.exit_code, 0);
+  EXPECT_NE(status.output.find("succeeded"), std::string::npos) << status.output;
+  const Outcome csv = evoctl(evod_, "history " + id + " --csv");
+  ASSERT_EQ(csv.exit_code, 0) << csv.output;
+  EXPECT_EQ(std::count(csv.output.begin(), csv.output.end(), '\n'), 1 + 16) << csv.output;
+  const Outcome listed = evoctl(evod_, "list");
+  EXPECT_NE(listed.output.find(id), std::string::npos) << listed.output;
+
+  // the champion downloads with its checksum verified and replays to its recorded fitness
+  const std::string file = dir_.path() + "/sphere.champion.json";
+  const Outcome champion = evoctl(evod_, "champion " + id + " -o " + file);
+  ASSERT_EQ(champion.exit_code, 0) << champion.output;
+  EXPECT_NE(champion.output.find("sha256"), std::string::npos) << champion.output;
+  const auto record = read_champion(file);
+  ASSERT_TRUE(record) << record.status().message();
+  EXPECT_EQ(record->job_id, id);
+  const Outcome replayed = evoctl(evod_, "replay " + file);
+  EXPECT_EQ(replayed.exit_code, 0) << replayed.output;
+  EXPECT_NE(replayed.output.find("identical"), std::string::npos) << replayed.output;
+}
+
+TEST_F(EvoctlEvod, PauseResumeAndCancelChangeTheState) {
+  const Outcome submitted =
+      evoctl(evod_, "submit -q --task rastrigin --dimensions 20000 --population 31 --generations 5000 --threads 1");
+  ASSERT_EQ(submitted.exit_code, 0) << submitted.output;
+  const std::string id = trimmed(submitted.output);
+  EXPECT_EQ(evoctl(evod_, "pause " + id).exit_code, 0);
+  // pausing takes effect after the current generation; then resume, and cancel for good
+  for (int i = 0; i < 500 && evoctl(evod_, "status " + id).output.find("paused") == std::string::npos; ++i) {
+    usleep(20000);
+  }
+  EXPECT_NE(evoctl(evod_, "status " + id).output.find("paused"), std::string::npos);
+  const Outcome again = evoctl(evod_, "pause " + id);
+  EXPECT_EQ(again.exit_code, client::kExitFailedPrecondition) << again.output;
+  EXPECT_EQ(evoctl(evod_, "resume " + id).exit_code, 0);
+  EXPECT_EQ(evoctl(evod_, "cancel " + id).exit_code, 0);
+  const Outcome watched = evoctl(evod_, "watch " + id);
+  EXPECT_EQ(watched.exit_code, client::kExitCancelled) << watched.output;
+}
+
+TEST_F(EvoctlEvod, ErrorsNameTheProblemAndExitWithTheirCode) {
+  const Outcome bad = evoctl(evod_, "submit --preset sphere --population 1");
+  EXPECT_EQ(bad.exit_code, client::kExitUsage) << bad.output;
+  EXPECT_NE(bad.output.find("es.population = 1 is out of range"), std::string::npos) << bad.output;
+  const Outcome unknown = evoctl(evod_, "status job-999999");
+  EXPECT_EQ(unknown.exit_code, client::kExitNotFound) << unknown.output;
+  EXPECT_NE(unknown.output.find("job-999999"), std::string::npos) << unknown.output;
+  // nobody listens on port 1
+  const Outcome down = testing::run_command(std::string(EVOCTL_PATH) + " info --server 127.0.0.1:1");
+  EXPECT_EQ(down.exit_code, client::kExitUnavailable) << down.output;
+  EXPECT_NE(down.output.find("is evod running?"), std::string::npos) << down.output;
+}
+
+}  // namespace
+}  // namespace evo

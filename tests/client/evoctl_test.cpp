@@ -1,0 +1,508 @@
+// The parts of evoctl that need no server: job files, presets and flags, the status table,
+// the history CSV, the progress line and the check of a downloaded champion.
+#include <gtest/gtest.h>
+#include <stdlib.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "evo/sha256.hpp"
+#include "evo_client.hpp"
+#include "format.hpp"
+#include "progress.hpp"
+
+namespace evo::client {
+namespace {
+
+// a fresh directory, removed with everything in it at the end of the test
+class TempDir {
+ public:
+  TempDir() {
+    char tmpl[] = "/tmp/evoctl_test_XXXXXX";
+    path_ = mkdtemp(tmpl);
+  }
+  ~TempDir() { std::filesystem::remove_all(path_); }
+  const std::filesystem::path& path() const { return path_; }
+  std::string write(const std::string& name, const std::string& text) const {
+    const auto p = path_ / name;
+    std::filesystem::create_directories(p.parent_path());
+    std::ofstream(p, std::ios::binary) << text;
+    return p.string();
+  }
+
+ private:
+  std::filesystem::path path_;
+};
+
+std::vector<std::string> split(const std::string& s, char sep) {
+  std::vector<std::string> parts;
+  std::stringstream in(s);
+  for (std::string part; std::getline(in, part, sep);) parts.push_back(part);
+  return parts;
+}
+
+// --- job files ---
+
+TEST(JobFile, AGoodFileSetsExactlyTheFieldsItNames) {
+  const auto spec = parse_job_json(R"({
+    "name": "walker", "labels": {"team": "legs"}, "task": "walk",
+    "walk": {"robot": "quadruped", "hidden": 8, "seconds": 2.5},
+    "es": {"population": 30, "mutationRate": 0.05},
+    "budget": {"generations": "20"}, "seed": "7", "backend": "cpu"})");
+  ASSERT_TRUE(spec) << spec.status().message();
+  EXPECT_EQ(spec->name(), "walker");
+  EXPECT_EQ(spec->labels().at("team"), "legs");
+  EXPECT_EQ(spec->task(), "walk");
+  EXPECT_EQ(spec->walk().robot(), "quadruped");
+  EXPECT_EQ(spec->walk().hidden(), 8);
+  EXPECT_EQ(spec->walk().seconds(), 2.5f);
+  EXPECT_EQ(spec->es().population(), 30);
+  EXPECT_EQ(spec->es().mutation_rate(), 0.05f);  // lowerCamelCase names are accepted too
+  EXPECT_EQ(spec->budget().generations(), 20);
+  EXPECT_EQ(spec->seed(), 7u);
+  EXPECT_EQ(spec->backend(), "cpu");
+  // what the file does not name stays unset, so that the server applies its default
+  EXPECT_FALSE(spec->has_dimensions());
+  EXPECT_FALSE(spec->walk().has_control_every());
+  EXPECT_FALSE(spec->es().has_offspring());
+  EXPECT_FALSE(spec->es().has_crossover_rate());
+  EXPECT_FALSE(spec->budget().has_target_fitness());
+  EXPECT_FALSE(spec->has_threads());
+}
+
+TEST(JobFile, AnUnknownFieldIsAnErrorThatNamesIt) {
+  const auto top = parse_job_json(R"({"task": "sphere", "popuation": 30})");
+  ASSERT_FALSE(top);
+  EXPECT_EQ(top.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(top.status().message().find("popuation"), std::string::npos) << top.status().message();
+  const auto nested = parse_job_json(R"({"es": {"mutaton_rate": 0.1}})");
+  ASSERT_FALSE(nested);
+  EXPECT_NE(nested.status().message().find("mutaton_rate"), std::string::npos) << nested.status().message();
+  EXPECT_EQ(exit_code(nested.status()), kExitUsage);
+}
+
+TEST(JobFile, ARobotPathIsReadIntoRobotFileRelativeToTheJobFile) {
+  const TempDir dir;
+  const std::string robot_text = "# a robot\nbody torso box 0.2 0.2 0.2\n";
+  dir.write("robots/mine.robot", robot_text);
+  const std::string job = dir.write("job.json", R"({"task": "walk", "walk": {"robot": "robots/mine.robot"}})");
+  const auto spec = load_job_file(job);
+  ASSERT_TRUE(spec) << spec.status().message();
+  EXPECT_EQ(spec->walk().robot_file(), robot_text);
+  EXPECT_TRUE(spec->walk().robot().empty());
+
+  // a built-in name stays a name
+  const std::string builtin = dir.write("builtin.json", R"({"task": "walk", "walk": {"robot": "humanoid"}})");
+  const auto named = load_job_file(builtin);
+  ASSERT_TRUE(named) << named.status().message();
+  EXPECT_EQ(named->walk().robot(), "humanoid");
+  EXPECT_TRUE(named->walk().robot_file().empty());
+
+  // a robot file that is not there is an error naming the path
+  const std::string missing = dir.write("missing.json", R"({"walk": {"robot": "nosuch.robot"}})");
+  const auto bad = load_job_file(missing);
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.status().message().find("nosuch.robot"), std::string::npos) << bad.status().message();
+  EXPECT_EQ(exit_code(bad.status()), kExitError);
+}
+
+TEST(JobFile, AMissingJobFileIsALocalErrorNamingIt) {
+  const auto spec = load_job_file("/nonexistent/job.json");
+  ASSERT_FALSE(spec);
+  EXPECT_NE(spec.status().message().find("/nonexistent/job.json"), std::string::npos);
+  EXPECT_EQ(exit_code(spec.status()), kExitError);
+}
+
+TEST(JobFile, RobotPathsContainASlashOrEndInDotRobot) {
+  EXPECT_TRUE(is_robot_path("./humanoid"));
+  EXPECT_TRUE(is_robot_path("/abs/path"));
+  EXPECT_TRUE(is_robot_path("crab.robot"));
+  EXPECT_FALSE(is_robot_path("humanoid"));
+  EXPECT_FALSE(is_robot_path("quadruped"));
+  EXPECT_FALSE(is_robot_path(""));
+  EXPECT_FALSE(is_robot_path("robot"));
+}
+
+// --- presets and flags ---
+
+TEST(Presets, HumanoidWalkIsThePapersWalkSizedForASmallMachine) {
+  const auto spec = preset("humanoid-walk");
+  ASSERT_TRUE(spec) << spec.status().message();
+  EXPECT_EQ(spec->task(), "walk");
+  EXPECT_EQ(spec->walk().robot(), "humanoid");
+  EXPECT_EQ(spec->walk().hidden(), 16);
+  EXPECT_EQ(spec->walk().seconds(), 10.0f);
+  EXPECT_EQ(spec->walk().control_every(), 2);
+  EXPECT_EQ(spec->es().population(), 100);
+  EXPECT_FALSE(spec->es().has_offspring());  // lambda = mu, the server's default
+  EXPECT_EQ(spec->budget().generations(), 100);
+  EXPECT_EQ(spec->seed(), 1u);
+  EXPECT_EQ(spec_summary(*spec, 0), "walk, humanoid, 16 hidden, 100 x 100 generations");
+}
+
+TEST(Presets, SphereIs30DimensionsFor200Generations) {
+  const auto spec = preset("sphere");
+  ASSERT_TRUE(spec) << spec.status().message();
+  EXPECT_EQ(spec->task(), "sphere");
+  EXPECT_EQ(spec->dimensions(), 30);
+  EXPECT_EQ(spec->budget().generations(), 200);
+  EXPECT_FALSE(spec->es().has_population());
+  EXPECT_FALSE(spec->has_seed());
+}
+
+TEST(Presets, HumanoidGoalIsTheGoalTaskWithThreeTrials) {
+  const auto spec = preset("humanoid-goal");
+  ASSERT_TRUE(spec) << spec.status().message();
+  EXPECT_EQ(spec->task(), "goal");
+  EXPECT_EQ(spec->walk().robot(), "humanoid");
+  EXPECT_EQ(spec->goal().trials(), 3);
+  EXPECT_FALSE(spec->goal().has_min_distance());  // the server's default
+}
+
+TEST(Presets, AnUnknownPresetListsTheKnownOnes) {
+  const auto spec = preset("nosuch");
+  ASSERT_FALSE(spec);
+  EXPECT_EQ(exit_code(spec.status()), kExitUsage);
+  for (const auto& name : preset_names())
+    EXPECT_NE(spec.status().message().find(name), std::string::npos) << spec.status().message();
+}
+
+TEST(Flags, AFlagOverridesAPresetFieldAndLeavesTheOthers) {
+  SubmitFlags flags;
+  flags.population = 50;
+  flags.generations = 3;
+  flags.labels = {"team=legs", "run=a=b"};
+  const auto spec = build_job_spec("", "humanoid-walk", flags);
+  ASSERT_TRUE(spec) << spec.status().message();
+  EXPECT_EQ(spec->es().population(), 50);
+  EXPECT_EQ(spec->budget().generations(), 3);
+  EXPECT_EQ(spec->walk().hidden(), 16);  // from the preset
+  EXPECT_EQ(spec->walk().seconds(), 10.0f);
+  EXPECT_EQ(spec->labels().at("team"), "legs");
+  EXPECT_EQ(spec->labels().at("run"), "a=b");  // split at the first '='
+}
+
+TEST(Flags, UnsetFlagsLeaveFieldsUnset) {
+  SubmitFlags flags;
+  flags.mutation_sigma = 0.25f;
+  const auto spec = build_job_spec("", "", flags);
+  ASSERT_TRUE(spec) << spec.status().message();
+  EXPECT_TRUE(spec->es().has_mutation_sigma());
+  EXPECT_EQ(spec->es().mutation_sigma(), 0.25f);
+  EXPECT_FALSE(spec->es().has_population());
+  EXPECT_FALSE(spec->es().has_mutation_rate());
+  EXPECT_FALSE(spec->has_seed());
+  EXPECT_FALSE(spec->has_lower());
+  EXPECT_FALSE(spec->has_upper());
+  EXPECT_FALSE(spec->has_dimensions());
+  EXPECT_FALSE(spec->has_threads());
+  EXPECT_FALSE(spec->budget().has_generations());
+  EXPECT_FALSE(spec->budget().has_max_seconds());
+  EXPECT_FALSE(spec->walk().has_hidden());
+  EXPECT_TRUE(spec->task().empty());
+  EXPECT_TRUE(spec->name().empty());
+  // a zero that the user gives is set, not "unset"
+  SubmitFlags zero;
+  zero.offspring = 0;
+  zero.threads = 0;
+  const auto z = build_job_spec("", "", zero);
+  ASSERT_TRUE(z);
+  EXPECT_TRUE(z->es().has_offspring());
+  EXPECT_TRUE(z->has_threads());
+}
+
+TEST(Flags, TheRobotFlagReadsAPathAndReplacesTheOtherField) {
+  const TempDir dir;
+  const std::string robot = dir.write("crab.robot", "crab text");
+  SubmitFlags flags;
+  flags.robot = robot;
+  const auto from_file = build_job_spec("", "humanoid-walk", flags);
+  ASSERT_TRUE(from_file) << from_file.status().message();
+  EXPECT_EQ(from_file->walk().robot_file(), "crab text");
+  EXPECT_TRUE(from_file->walk().robot().empty());
+
+  // a job file's robot file, overridden by a built-in name
+  const std::string job = dir.write("job.json", R"({"task": "walk", "walk": {"robot": "crab.robot"}})");
+  flags.robot = "quadruped";
+  const auto named = build_job_spec(job, "", flags);
+  ASSERT_TRUE(named) << named.status().message();
+  EXPECT_EQ(named->walk().robot(), "quadruped");
+  EXPECT_TRUE(named->walk().robot_file().empty());
+}
+
+TEST(Flags, AJobFileAndAPresetTogetherAreAUsageError) {
+  const TempDir dir;
+  const std::string job = dir.write("job.json", R"({"task": "sphere"})");
+  const auto spec = build_job_spec(job, "sphere", {});
+  ASSERT_FALSE(spec);
+  EXPECT_EQ(exit_code(spec.status()), kExitUsage);
+}
+
+TEST(Flags, LabelsAreKeyEqualsValue) {
+  const auto ok = parse_label("k=v");
+  ASSERT_TRUE(ok);
+  EXPECT_EQ(ok->first, "k");
+  EXPECT_EQ(ok->second, "v");
+  const auto empty_value = parse_label("k=");
+  ASSERT_TRUE(empty_value);
+  EXPECT_EQ(empty_value->second, "");
+  EXPECT_FALSE(parse_label("novalue"));
+  EXPECT_FALSE(parse_label("=v"));
+  SubmitFlags flags;
+  flags.labels = {"broken"};
+  const auto spec = build_job_spec("", "", flags);
+  ASSERT_FALSE(spec);
+  EXPECT_NE(spec.status().message().find("broken"), std::string::npos);
+}
+
+// --- errors and exit codes ---
+
+TEST(ExitCodes, OneTableMapsEveryStatus) {
+  const std::vector<std::pair<grpc::StatusCode, int>> table = {
+      {grpc::StatusCode::OK, 0},
+      {grpc::StatusCode::INVALID_ARGUMENT, 2},
+      {grpc::StatusCode::OUT_OF_RANGE, 2},
+      {grpc::StatusCode::NOT_FOUND, 3},
+      {grpc::StatusCode::FAILED_PRECONDITION, 4},
+      {grpc::StatusCode::UNAVAILABLE, 5},
+      {grpc::StatusCode::DEADLINE_EXCEEDED, 5},
+      {grpc::StatusCode::RESOURCE_EXHAUSTED, 6},
+      {grpc::StatusCode::INTERNAL, 1},
+      {grpc::StatusCode::UNKNOWN, 1},
+      {grpc::StatusCode::CANCELLED, 1},
+      {grpc::StatusCode::PERMISSION_DENIED, 1},
+      {grpc::StatusCode::DATA_LOSS, 1},
+      {grpc::StatusCode::UNIMPLEMENTED, 1},
+  };
+  for (const auto& [code, exit] : table) {
+    EXPECT_EQ(exit_code(grpc::Status(code, "x")), exit) << status_code_name(code);
+    EXPECT_EQ(classify(code).exit_code, exit) << status_code_name(code);
+  }
+  EXPECT_EQ(exit_code(Status::ok()), 0);
+  EXPECT_EQ(exit_code(invalid_argument("x")), 2);
+  EXPECT_EQ(exit_code(unavailable("disk")), 1);  // a local error is never "server unreachable"
+}
+
+TEST(ExitCodes, MessagesNameTheCodeTheServerMessageAndWhatToDo) {
+  const std::string not_found = error_text(grpc::Status(grpc::StatusCode::NOT_FOUND, "no job job-000009"), "h:1");
+  EXPECT_EQ(not_found.rfind("evoctl: NOT_FOUND: no job job-000009\n", 0), 0u) << not_found;
+  EXPECT_NE(not_found.find("evoctl list"), std::string::npos) << not_found;
+
+  const std::string down =
+      error_text(grpc::Status(grpc::StatusCode::UNAVAILABLE, "failed to connect"), "10.0.0.2:7433");
+  EXPECT_EQ(down.rfind("evoctl: UNAVAILABLE: failed to connect\n", 0), 0u) << down;
+  EXPECT_NE(down.find("10.0.0.2:7433"), std::string::npos) << down;
+  EXPECT_NE(down.find("is evod running? start it with `evod` or set --server / EVO_SERVER"), std::string::npos) << down;
+
+  // a code without an obvious next step prints one line; a caller's hint replaces the table's
+  EXPECT_EQ(error_text(grpc::Status(grpc::StatusCode::INTERNAL, "boom"), "h:1"), "evoctl: INTERNAL: boom");
+  EXPECT_EQ(error_text(grpc::Status(grpc::StatusCode::NOT_FOUND, "none"), "h:1", "do this"),
+            "evoctl: NOT_FOUND: none\nevoctl: do this");
+}
+
+TEST(ServerAddress, FlagOverridesEnvironmentOverridesDefault) {
+  ::unsetenv("EVO_SERVER");
+  EXPECT_EQ(server_address(""), "127.0.0.1:7433");
+  ::setenv("EVO_SERVER", "gpu-box:9000", 1);
+  EXPECT_EQ(server_address(""), "gpu-box:9000");
+  EXPECT_EQ(server_address("other:1"), "other:1");
+  ::unsetenv("EVO_SERVER");
+}
+
+// --- states ---
+
+TEST(States, ShortNamesRoundTrip) {
+  for (const auto state : {v1::JOB_STATE_QUEUED, v1::JOB_STATE_RUNNING, v1::JOB_STATE_PAUSED, v1::JOB_STATE_SUCCEEDED,
+                           v1::JOB_STATE_FAILED, v1::JOB_STATE_CANCELLED}) {
+    const auto parsed = parse_state(state_name(state));
+    ASSERT_TRUE(parsed) << state_name(state);
+    EXPECT_EQ(*parsed, state);
+  }
+  EXPECT_EQ(state_name(v1::JOB_STATE_RUNNING), "running");
+  EXPECT_EQ(*parse_state("JOB_STATE_PAUSED"), v1::JOB_STATE_PAUSED);
+  EXPECT_EQ(*parse_state("Succeeded"), v1::JOB_STATE_SUCCEEDED);
+  EXPECT_FALSE(parse_state("unspecified"));
+  EXPECT_FALSE(parse_state("done"));
+  EXPECT_TRUE(is_final(v1::JOB_STATE_CANCELLED));
+  EXPECT_FALSE(is_final(v1::JOB_STATE_PAUSED));
+}
+
+TEST(States, WatchNamesAResumeAndStaysQuietWhenNothingChanged) {
+  v1::Job job;
+  job.set_id("job-000001");
+  job.set_state(v1::JOB_STATE_RUNNING);
+  EXPECT_EQ(state_change_text(job, std::nullopt), "job-000001 running");
+  EXPECT_EQ(state_change_text(job, v1::JOB_STATE_RUNNING), "");
+  EXPECT_EQ(state_change_text(job, v1::JOB_STATE_PAUSED), "job-000001 resumed");
+  job.set_state(v1::JOB_STATE_QUEUED);
+  job.set_message("waiting for a run slot");
+  EXPECT_EQ(state_change_text(job, v1::JOB_STATE_RUNNING), "job-000001 queued: waiting for a run slot");
+}
+
+// --- history ---
+
+TEST(History, CsvHasAHeaderOfFieldNamesAndEveryFieldInARow) {
+  const std::string header = history_csv_header();
+  EXPECT_EQ(header,
+            "generation,evaluations,max,min,mean,std,finite,best_ever,best_ever_generation,elapsed_seconds,"
+            "es_seconds,evaluation_seconds,physics_seconds,controller_seconds,transfer_seconds,episodes,falls,"
+            "blow_ups,physics_steps");
+  v1::GenerationReport r;
+  r.set_generation(12);
+  r.set_evaluations(1300);
+  r.set_max(0.1f);
+  r.set_min(std::numeric_limits<float>::quiet_NaN());
+  r.set_mean(-1.0 / 3.0);
+  r.set_std(0.25);
+  r.set_finite(99);
+  r.set_best_ever(1.5f);
+  r.set_best_ever_generation(11);
+  r.set_elapsed_seconds(2.0);
+  r.set_es_seconds(1e-5);
+  r.set_evaluation_seconds(0.125);
+  r.set_physics_seconds(0.1);
+  r.set_controller_seconds(0);
+  r.set_transfer_seconds(0);
+  r.set_episodes(100);
+  r.set_falls(7);
+  r.set_blow_ups(1);
+  r.set_physics_steps(123456789012LL);
+  const std::string row = history_csv_row(r);
+  EXPECT_EQ(row, "12,1300,0.1,nan,-0.3333333333333333,0.25,99,1.5,11,2,1e-05,0.125,0.1,0,0,100,7,1,123456789012");
+  const auto cells = split(row, ',');
+  ASSERT_EQ(cells.size(), split(header, ',').size());
+  // floating-point cells read back to the same bits
+  const float max = std::strtof(cells[2].c_str(), nullptr);
+  const float recorded = r.max();
+  EXPECT_EQ(std::memcmp(&max, &recorded, sizeof max), 0);
+  EXPECT_EQ(std::strtod(cells[4].c_str(), nullptr), r.mean());
+}
+
+TEST(History, TableRowsLineUpWithTheHeader) {
+  v1::GenerationReport r;
+  r.set_generation(3);
+  r.set_best_ever(2.5f);
+  EXPECT_EQ(history_table_row(r).size(), history_table_header().size());
+  EXPECT_NE(history_table_header().find("best_ever"), std::string::npos);
+}
+
+// --- progress ---
+
+TEST(Progress, HalfTheBudgetShowsFiftyPercentAndItsEta) {
+  const std::string line = ProgressLine::format({10, 20, 1.5, 0.25, 0.125, 2.0});
+  EXPECT_NE(line.find("gen     10/20"), std::string::npos) << line;
+  EXPECT_NE(line.find("[############------------]"), std::string::npos) << line;
+  EXPECT_NE(line.find(" 50%"), std::string::npos) << line;
+  EXPECT_NE(line.find("best 1.5 "), std::string::npos) << line;
+  EXPECT_NE(line.find("mean 0.25 "), std::string::npos) << line;
+  EXPECT_NE(line.find("std 0.125 "), std::string::npos) << line;
+  EXPECT_NE(line.find("2.0 gen/s"), std::string::npos) << line;
+  EXPECT_NE(line.find("ETA 0:05"), std::string::npos) << line;  // 10 generations left at 2 per second
+  // no rate yet: no ETA
+  EXPECT_NE(ProgressLine::format({0, 20, NAN, NAN, NAN, 0.0}).find("ETA --:--"), std::string::npos);
+  // past the budget (a job stopped by time or target) stays at 100%
+  EXPECT_NE(ProgressLine::format({30, 20, 1, 1, 0, 1.0}).find("100%"), std::string::npos);
+}
+
+TEST(Progress, TheRateOfAReportIsTheJobsOwn) {
+  v1::GenerationReport r;
+  r.set_generation(40);
+  r.set_elapsed_seconds(8.0);  // a watch that attaches now still sees 5 generations per second
+  r.set_best_ever(3.0f);
+  r.set_mean(1.0);
+  r.set_std(0.5);
+  const Progress p = progress_of(r, 100);
+  EXPECT_EQ(p.generation, 40);
+  EXPECT_EQ(p.budget, 100);
+  EXPECT_DOUBLE_EQ(p.generations_per_second, 5.0);
+  EXPECT_EQ(p.best, 3.0);
+  EXPECT_NE(ProgressLine::format(p).find("ETA 0:12"), std::string::npos);  // 60 left at 5/s
+}
+
+TEST(Progress, OffATerminalOneLineEveryNGenerationsAndTheLast) {
+  std::FILE* out = std::tmpfile();
+  ASSERT_NE(out, nullptr);
+  {
+    ProgressLine line(out, 10);
+    for (std::int64_t g = 1; g <= 25; ++g) line.update({g, 25, 1.0, 0.5, 0.1, 5.0});
+    line.note("job-000001 paused");
+    line.finish({25, 25, 1.0, 0.5, 0.1, 5.0});
+    line.finish({25, 25, 1.0, 0.5, 0.1, 5.0});  // once only
+  }
+  std::rewind(out);
+  std::string text;
+  for (int c; (c = std::fgetc(out)) != EOF;) text.push_back(static_cast<char>(c));
+  std::fclose(out);
+  const auto lines = split(text, '\n');
+  ASSERT_EQ(lines.size(), 4u) << text;
+  EXPECT_EQ(lines[0].rfind("gen     10/25", 0), 0u) << text;
+  EXPECT_EQ(lines[1].rfind("gen     20/25", 0), 0u) << text;
+  EXPECT_EQ(lines[2], "job-000001 paused");
+  EXPECT_EQ(lines[3].rfind("gen     25/25", 0), 0u) << text;
+  EXPECT_EQ(text.find('\r'), std::string::npos);  // no redraws in a log
+}
+
+// --- champion files ---
+
+TEST(Champion, DownloadedBytesMustMatchTheHeadersSizeAndSha256) {
+  const std::string bytes = "{\"format\": \"evo.champion\"}\n";
+  v1::ChampionHeader h;
+  h.set_total_bytes(bytes.size());
+  h.set_sha256(sha256_hex(bytes));
+  EXPECT_TRUE(verify_champion(h, bytes).is_ok());
+
+  // one flipped byte
+  std::string flipped = bytes;
+  flipped[3] ^= 1;
+  const Status bad_sha = verify_champion(h, flipped);
+  ASSERT_FALSE(bad_sha.is_ok());
+  EXPECT_NE(bad_sha.message().find("SHA-256"), std::string::npos) << bad_sha.message();
+  EXPECT_NE(bad_sha.message().find(h.sha256()), std::string::npos) << bad_sha.message();
+  EXPECT_EQ(exit_code(bad_sha), kExitError);
+
+  // one byte short
+  const Status short_file = verify_champion(h, std::string_view(bytes).substr(1));
+  ASSERT_FALSE(short_file.is_ok());
+  EXPECT_NE(short_file.message().find(std::to_string(bytes.size())), std::string::npos) << short_file.message();
+  EXPECT_EQ(exit_code(short_file), kExitError);
+}
+
+TEST(Champion, TheLineSaysWhatWasWritten) {
+  v1::ChampionHeader h;
+  h.set_total_bytes(12345);
+  h.set_sha256("ab12cd34ef56ab12cd34ef56ab12cd34ef56ab12cd34ef56ab12cd34ef56abcd");
+  h.set_as_of_generation(20);
+  h.set_bred_generation(17);
+  h.set_fitness(1.234f);
+  EXPECT_EQ(champion_text("job-000001", h, "out.json"),
+            "champion of job-000001 as of generation 20: fitness 1.234 (bred in generation 17), 12345 bytes, "
+            "sha256 ab12cd34ef56…, written to out.json");
+}
+
+// --- JSON output ---
+
+TEST(Json, OutputKeepsPresenceAndTheProtosFieldNames) {
+  const auto spec = preset("humanoid-walk");
+  ASSERT_TRUE(spec);
+  const std::string json = to_json(*spec);
+  EXPECT_EQ(json.find('\n'), std::string::npos) << json;  // one object per line
+  EXPECT_NE(json.find("\"control_every\":2"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"population\":100"), std::string::npos) << json;
+  EXPECT_EQ(json.find("offspring"), std::string::npos) << json;  // unset optional fields stay absent
+  EXPECT_EQ(json.find("dimensions"), std::string::npos) << json;
+  // and it reads back as the same spec
+  const auto back = parse_job_json(json);
+  ASSERT_TRUE(back) << back.status().message();
+  EXPECT_EQ(back->SerializeAsString(), spec->SerializeAsString());
+}
+
+}  // namespace
+}  // namespace evo::client

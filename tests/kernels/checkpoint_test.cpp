@@ -1,0 +1,281 @@
+// Checkpoints: an engine stopped at generation k, written to disk, read back and restored
+// into a fresh engine ends bit for bit where the uninterrupted run ends; torn, corrupt and
+// foreign files are refused, naming what is wrong.
+#include "es/checkpoint.hpp"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <iterator>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "es/engine.hpp"
+#include "snapshot_compare.hpp"
+
+namespace evo::es {
+namespace {
+
+using evo::testing::engine_or_die;
+using evo::testing::expect_same_snapshot;
+using evo::testing::expect_same_stats;
+using evo::testing::TempDir;
+using evo::testing::through_checkpoint;
+
+constexpr int kGenerations = 60;
+
+struct Case {
+  std::string name;
+  JobSpec spec;
+};
+
+JobSpec make(const char* task, int length, int mu, int lambda, Shaping shaping) {
+  JobSpec s;
+  s.task = task;
+  s.dimensions = length;
+  s.es.population = mu;
+  s.es.offspring = lambda;
+  s.es.shaping = shaping;
+  s.es.mutation_rate = 0.05f;
+  s.threads = 2;
+  return s;
+}
+
+// awkward sizes; mu > lambda leaves initial genomes in spare rows, lambda > mu the reverse
+std::vector<Case> cases() {
+  return {{"sphere_7_minmax_mu5_lambda9", make("sphere", 7, 5, 9, Shaping::kMinMax)},
+          {"sphere_255_rank_mu31_lambda20", make("sphere", 255, 31, 20, Shaping::kRank)},
+          {"rastrigin_7_rank_mu33_lambda9", make("rastrigin", 7, 33, 9, Shaping::kRank)},
+          {"rastrigin_255_minmax_mu17_lambda40", make("rastrigin", 255, 17, 40, Shaping::kMinMax)},
+          {"rastrigin_1_minmax_mu3_lambda2", make("rastrigin", 1, 3, 2, Shaping::kMinMax)}};
+}
+
+// An uninterrupted run: the state and statistics after every generation 0 .. kGenerations.
+struct History {
+  std::vector<Snapshot> state;
+  std::vector<GenerationStats> stats;
+};
+
+History run_straight(const JobSpec& spec) {
+  History r;
+  auto e = engine_or_die(spec, Backend::kCpu);
+  auto stats = e->start();
+  EXPECT_TRUE(stats);
+  r.stats.push_back(*stats);
+  r.state.push_back(*e->snapshot());
+  for (int g = 1; g <= kGenerations; ++g) {
+    stats = e->step();
+    EXPECT_TRUE(stats);
+    r.stats.push_back(*stats);
+    r.state.push_back(*e->snapshot());
+  }
+  return r;
+}
+
+// Steps `e` from generation k to kGenerations, expecting every generation to match `straight`.
+void expect_continues_like(Engine& e, int k, const History& straight, const std::string& what) {
+  for (int g = k + 1; g <= kGenerations; ++g) {
+    const auto stats = e.step();
+    ASSERT_TRUE(stats) << stats.status().message();
+    const std::string at = what + " generation " + std::to_string(g);
+    expect_same_stats(straight.stats[static_cast<std::size_t>(g)], *stats, at);
+    expect_same_snapshot(straight.state[static_cast<std::size_t>(g)], *e.snapshot(), at);
+    if (::testing::Test::HasFailure()) return;  // one generation's report is enough
+  }
+}
+
+TEST(Checkpoint, ResumedRunEndsBitIdenticalToTheUninterruptedOne) {
+  const TempDir dir;
+  for (const Case& c : cases()) {
+    const History straight = run_straight(c.spec);
+    for (int k : {0, 23}) {
+      const std::string what = c.name + " resumed at " + std::to_string(k);
+      // run to k, checkpoint, and read it back
+      auto first = engine_or_die(c.spec, Backend::kCpu);
+      ASSERT_TRUE(first->start());
+      for (int g = 1; g <= k; ++g) ASSERT_TRUE(first->step());
+      const Snapshot at_k = *first->snapshot();
+      expect_same_snapshot(straight.state[static_cast<std::size_t>(k)], at_k, what + " before the checkpoint");
+      const Snapshot back = through_checkpoint(at_k, dir.file(c.name + ".ckpt"));
+      expect_same_snapshot(at_k, back, what + " read back");
+      first.reset();  // the crash
+
+      // a fresh engine takes the state and carries on
+      auto resumed = engine_or_die(c.spec, Backend::kCpu);
+      const Status restored = resumed->restore(back);
+      ASSERT_TRUE(restored.is_ok()) << what << ": " << restored.message();
+      expect_same_snapshot(at_k, *resumed->snapshot(), what + " right after restore");
+      expect_continues_like(*resumed, k, straight, what);
+      ASSERT_FALSE(HasFailure()) << what;
+    }
+  }
+}
+
+TEST(Checkpoint, RestoreIntoARunningEngineReplacesAllOfItsState) {
+  // seven replacements (start and six generations) leave the parent arrays swapped, and
+  // every row holds something
+  const Case c = cases()[2];
+  const History straight = run_straight(c.spec);
+  auto e = engine_or_die(c.spec, Backend::kCpu);
+  ASSERT_TRUE(e->start());
+  for (int g = 0; g < 6; ++g) ASSERT_TRUE(e->step());
+  ASSERT_TRUE(e->restore(straight.state[30]).is_ok());
+  expect_continues_like(*e, 30, straight, c.name + " restored over generation 6");
+  ASSERT_TRUE(e->restore(straight.state[0]).is_ok());
+  expect_continues_like(*e, 0, straight, c.name + " restored back to generation 0");
+}
+
+TEST(Checkpoint, SnapshotsCoverEveryRowOnce) {
+  for (const Case& c : cases()) {
+    const JobModel m = evo::testing::compile_or_die(c.spec);
+    const History straight = run_straight(c.spec);
+    for (const Snapshot& s : straight.state) {
+      std::multiset<int> rows(s.offspring_slot.begin(), s.offspring_slot.end());
+      rows.insert(s.spare_slot.begin(), s.spare_slot.end());
+      const std::set<int> parents(s.parent_slot.begin(), s.parent_slot.end());
+      rows.insert(parents.begin(), parents.end());
+      if (s.champion.slot >= 0 && !parents.count(s.champion.slot)) rows.insert(s.champion.slot);
+      ASSERT_EQ(rows.size(), static_cast<std::size_t>(m.slots)) << c.name << " generation " << s.generation;
+      ASSERT_EQ(std::set<int>(rows.begin(), rows.end()).size(), rows.size())
+          << c.name << " generation " << s.generation;
+      ASSERT_TRUE(check_snapshot(es_constants(m), s).is_ok()) << c.name << " generation " << s.generation;
+    }
+  }
+}
+
+// The bytes of a small checkpoint, and a file to write variants of it to.
+struct SmallCheckpoint {
+  TempDir dir;
+  std::string path = dir.file("job.ckpt");
+  std::string bytes;
+
+  SmallCheckpoint() {
+    auto e = engine_or_die(cases()[0].spec, Backend::kCpu);
+    EXPECT_TRUE(e->start());
+    for (int g = 0; g < 5; ++g) EXPECT_TRUE(e->step());
+    EXPECT_TRUE(write_checkpoint(path, *e->snapshot()).is_ok());
+    std::ifstream in(path, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+
+  // The message of reading `variant` from the file (empty if it was accepted).
+  std::string refusal(const std::string& variant) const {
+    std::ofstream(path, std::ios::binary | std::ios::trunc).write(variant.data(), std::streamsize(variant.size()));
+    const auto s = read_checkpoint(path);
+    return s ? std::string() : s.status().message();
+  }
+};
+
+TEST(Checkpoint, EveryFlippedByteIsRefusedNamingTheFile) {
+  const SmallCheckpoint k;
+  ASSERT_GT(k.bytes.size(), 200u);
+  ASSERT_EQ(k.refusal(k.bytes), "");
+  for (std::size_t i = 0; i < k.bytes.size(); ++i) {
+    std::string flipped = k.bytes;
+    flipped[i] = static_cast<char>(flipped[i] ^ 0x10);
+    const std::string why = k.refusal(flipped);
+    ASSERT_NE(why, "") << "byte " << i << " flipped was accepted";
+    EXPECT_NE(why.find(k.path), std::string::npos) << why;
+    if (i >= 24) {
+      EXPECT_NE(why.find("is corrupt: its checksum is"), std::string::npos) << "byte " << i << ": " << why;
+    }
+  }
+  std::string foreign = k.bytes;
+  foreign[0] = 'X';
+  EXPECT_NE(k.refusal(foreign).find("is not an evo checkpoint"), std::string::npos);
+  std::string future = k.bytes;
+  future[8] = 2;
+  EXPECT_NE(k.refusal(future).find("format version 2"), std::string::npos);
+}
+
+TEST(Checkpoint, EveryTruncationIsRefused) {
+  const SmallCheckpoint k;
+  for (std::size_t n = 0; n < k.bytes.size(); ++n) {
+    const std::string why = k.refusal(k.bytes.substr(0, n));
+    ASSERT_NE(why, "") << "the first " << n << " bytes were accepted";
+    EXPECT_NE(why.find(k.path + " is truncated: " + std::to_string(n) + " bytes"), std::string::npos) << why;
+  }
+  const std::string why = k.refusal(k.bytes + "x");
+  EXPECT_NE(why.find("more than the " + std::to_string(k.bytes.size())), std::string::npos) << why;
+  const auto missing = read_checkpoint(k.dir.file("missing.ckpt"));
+  ASSERT_FALSE(missing);
+  EXPECT_EQ(missing.status().code(), StatusCode::kNotFound);
+}
+
+TEST(Checkpoint, WritingReplacesTheFileAndLeavesNoTemporary) {
+  const SmallCheckpoint k;
+  auto e = engine_or_die(cases()[0].spec, Backend::kCpu);
+  ASSERT_TRUE(e->start());
+  ASSERT_TRUE(write_checkpoint(k.path, *e->snapshot()).is_ok());
+  EXPECT_EQ(read_checkpoint(k.path)->generation, 0);
+  std::size_t files = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(std::filesystem::path(k.path).parent_path())) {
+    EXPECT_EQ(entry.path().string(), k.path);
+    ++files;
+  }
+  EXPECT_EQ(files, 1u);
+  const Status s = write_checkpoint(k.dir.file("no/such/dir.ckpt"), *e->snapshot());
+  EXPECT_FALSE(s.is_ok());
+  EXPECT_NE(s.message().find("no/such/dir.ckpt"), std::string::npos) << s.message();
+}
+
+// The message of restoring `s` into a started engine of `spec`, and whether the engine
+// kept its state.
+std::string restore_refusal(const JobSpec& spec, const Snapshot& s) {
+  auto e = engine_or_die(spec, Backend::kCpu);
+  EXPECT_TRUE(e->start());
+  const Snapshot before = *e->snapshot();
+  const Status st = e->restore(s);
+  if (st.is_ok()) return "";
+  EXPECT_EQ(st.code(), StatusCode::kInvalidArgument);
+  expect_same_snapshot(before, *e->snapshot(), "after a refused restore");
+  return st.message();
+}
+
+TEST(Checkpoint, RestoreRefusesAnotherJobsSnapshotNamingTheField) {
+  const JobSpec spec = cases()[0].spec;  // mu 5, lambda 9, L 7
+  auto e = engine_or_die(spec, Backend::kCpu);
+  ASSERT_TRUE(e->start());
+  ASSERT_TRUE(e->step());
+  const Snapshot s = *e->snapshot();
+
+  JobSpec more_parents = spec;
+  more_parents.es.population = 6;
+  EXPECT_EQ(restore_refusal(more_parents, s), "snapshot: parent_slot has 5 values, the job needs mu = 6");
+  JobSpec more_offspring = spec;
+  more_offspring.es.offspring = 10;
+  EXPECT_EQ(restore_refusal(more_offspring, s), "snapshot: plan_a has 9 values, the job needs lambda = 10");
+  JobSpec longer = spec;
+  longer.dimensions = 8;
+  EXPECT_EQ(restore_refusal(longer, s), "snapshot: parent_genes has 35 values, the job needs mu x L = 40");
+
+  Snapshot far = s;
+  far.parent_slot[2] = 15;
+  EXPECT_EQ(restore_refusal(spec, far),
+            "snapshot: parent_slot[2] = 15 is not a row of this job: must be in [0, slots = 15)");
+  Snapshot negative = s;
+  negative.offspring_slot[8] = -1;
+  EXPECT_NE(restore_refusal(spec, negative).find("offspring_slot[8] = -1"), std::string::npos);
+  Snapshot clash = s;
+  clash.offspring_slot[0] = clash.parent_slot[0];
+  EXPECT_NE(restore_refusal(spec, clash)
+                .find("offspring_slot[0] = " + std::to_string(s.parent_slot[0]) + " is a row already held"),
+            std::string::npos);
+  Snapshot lost = s;
+  lost.spare_slot.clear();
+  lost.spare_genes.clear();
+  if (!s.spare_slot.empty()) {
+    EXPECT_NE(restore_refusal(spec, lost).find("is missing from spare_slot"), std::string::npos);
+  }
+  Snapshot cut = s;
+  cut.plan_cut[1] = 8;
+  EXPECT_EQ(restore_refusal(spec, cut), "snapshot: plan_cut[1] = 8 is not in [1, L = 7]");
+  Snapshot late = s;
+  late.generation = 2;
+  EXPECT_EQ(restore_refusal(spec, late), "snapshot: stats.generation = 1 is not the snapshot's generation = 2");
+  EXPECT_EQ(restore_refusal(spec, s), "");
+}
+
+}  // namespace
+}  // namespace evo::es

@@ -1,0 +1,575 @@
+// evod end to end over gRPC: a real server on a loopback port, driven through the generated
+// client. Every served job is checked against the same spec run in-process by the engine: the
+// history and the champion must be the same bits, however the job was watched, paused, stopped
+// or killed on the way.
+#include <gtest/gtest.h>
+
+#include <grpcpp/generic/generic_stub.h>
+
+#include <cmath>
+#include <condition_variable>
+#include <cstring>
+#include <filesystem>
+#include <mutex>
+#include <thread>
+
+#include "es/engine.hpp"
+#include "evo/atomic_file.hpp"
+#include "evo/champion.hpp"
+#include "evo/job_spec.hpp"
+#include "evo/sha256.hpp"
+#include "evod_process.hpp"
+#include "gpu/device_info.hpp"
+#include "jobs/spec_convert.hpp"
+#include "replay.hpp"
+
+namespace evo {
+namespace {
+
+using testing::context_for;
+using testing::EvodProcess;
+using testing::TempDir;
+
+// The generations of `spec` run in-process, and the final state.
+struct Reference {
+  std::vector<es::GenerationStats> stats;  // [g] for generation g
+  es::Snapshot last;
+};
+
+Reference reference_run(const v1::JobSpec& wire) {
+  Reference r;
+  auto spec = jobs::job_spec_from_proto(wire);
+  EXPECT_TRUE(spec) << spec.status().message();
+  auto model = compile_job(*spec);
+  EXPECT_TRUE(model) << model.status().message();
+  auto engine = es::make_cpu_engine(*model, nullptr);
+  EXPECT_TRUE(engine) << engine.status().message();
+  auto stats = (*engine)->start();
+  r.stats.push_back(*stats);
+  while (stats->generation < model->generations) r.stats.push_back(*(stats = (*engine)->step()));
+  r.last = *(*engine)->snapshot();
+  return r;
+}
+
+template <class T>
+bool same_bits(T a, T b) {
+  return std::memcmp(&a, &b, sizeof a) == 0;
+}
+
+// Every deterministic field of a served report against the in-process statistics.
+::testing::AssertionResult same_generation(const v1::GenerationReport& r, const es::GenerationStats& s) {
+  if (r.generation() == s.generation && r.evaluations() == s.evaluations && same_bits(r.max(), s.max) &&
+      same_bits(r.min(), s.min) && same_bits(r.mean(), s.mean) && same_bits(r.std(), s.std) && r.finite() == s.finite &&
+      same_bits(r.best_ever(), s.best_ever) && r.best_ever_generation() == s.best_ever_generation) {
+    return ::testing::AssertionSuccess();
+  }
+  return ::testing::AssertionFailure() << "generation " << s.generation << ": served max " << r.max() << " mean "
+                                       << r.mean() << " best " << r.best_ever() << ", in-process max " << s.max
+                                       << " mean " << s.mean << " best " << s.best_ever;
+}
+
+void expect_history_matches(const std::vector<v1::GenerationReport>& reports, const Reference& ref,
+                            std::int64_t from = 0) {
+  ASSERT_EQ(reports.size(), ref.stats.size() - static_cast<std::size_t>(from));
+  for (std::size_t i = 0; i < reports.size(); ++i) {
+    EXPECT_TRUE(same_generation(reports[i], ref.stats[i + static_cast<std::size_t>(from)]));
+  }
+}
+
+v1::JobSpec analytic_spec(const std::string& task, int dimensions, int population, std::int64_t generations,
+                          std::uint64_t seed) {
+  v1::JobSpec s;
+  s.set_name(task + " test");
+  (*s.mutable_labels())["suite"] = "evod-test";
+  s.set_task(task);
+  s.set_dimensions(dimensions);
+  s.mutable_es()->set_population(population);
+  s.mutable_es()->set_offspring(population + 3);
+  s.mutable_budget()->set_generations(generations);
+  s.set_seed(seed);
+  s.set_backend("cpu");
+  return s;
+}
+
+// A job long enough (a few seconds on one core) to be interrupted mid-run.
+v1::JobSpec long_spec() { return analytic_spec("rastrigin", 20000, 31, 300, 77); }
+
+v1::Job submit(EvodProcess& evod, const v1::JobSpec& spec) {
+  v1::Job job;
+  const grpc::Status s = evod.stub().SubmitJob(context_for(10).get(), spec, &job);
+  EXPECT_TRUE(s.ok()) << s.error_message();
+  return job;
+}
+
+v1::Job get(EvodProcess& evod, const std::string& id) {
+  v1::JobRequest request;
+  request.set_id(id);
+  v1::Job job;
+  const grpc::Status s = evod.stub().GetJob(context_for(10).get(), request, &job);
+  EXPECT_TRUE(s.ok()) << s.error_message();
+  return job;
+}
+
+// Polls until `done(job)` holds; fails the test after `seconds`.
+template <class Pred>
+v1::Job wait_for(EvodProcess& evod, const std::string& id, Pred done, int seconds = 120) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(seconds);
+  v1::Job job = get(evod, id);
+  while (!done(job) && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    job = get(evod, id);
+  }
+  EXPECT_TRUE(done(job)) << id << " is still " << v1::JobState_Name(job.state()) << " at generation "
+                         << job.generation();
+  return job;
+}
+
+bool is_final(const v1::Job& job) {
+  return job.state() == v1::JOB_STATE_SUCCEEDED || job.state() == v1::JOB_STATE_FAILED ||
+         job.state() == v1::JOB_STATE_CANCELLED;
+}
+
+// A whole WatchJob stream: the reports and the records, in arrival order.
+struct Watched {
+  std::vector<v1::GenerationReport> reports;
+  std::vector<v1::Job> records;
+  grpc::Status status;
+};
+
+Watched watch(EvodProcess& evod, const std::string& id, std::int64_t from) {
+  v1::WatchJobRequest request;
+  request.set_id(id);
+  request.set_from_generation(from);
+  auto context = context_for(180);
+  auto reader = evod.stub().WatchJob(context.get(), request);
+  Watched w;
+  v1::WatchJobEvent event;
+  while (reader->Read(&event)) {
+    if (event.has_report()) w.reports.push_back(event.report());
+    if (event.has_job()) w.records.push_back(event.job());
+  }
+  w.status = reader->Finish();
+  return w;
+}
+
+std::vector<v1::GenerationReport> history(EvodProcess& evod, const std::string& id) {
+  v1::GetHistoryRequest request;
+  request.set_id(id);
+  v1::GetHistoryResponse response;
+  const grpc::Status s = evod.stub().GetHistory(context_for(10).get(), request, &response);
+  EXPECT_TRUE(s.ok()) << s.error_message();
+  return {response.reports().begin(), response.reports().end()};
+}
+
+struct Download {
+  v1::ChampionHeader header;
+  std::string bytes;
+  grpc::Status status;
+};
+
+Download download(EvodProcess& evod, const std::string& id, std::optional<std::int64_t> generation = {}) {
+  v1::DownloadChampionRequest request;
+  request.set_id(id);
+  if (generation) request.set_generation(*generation);
+  auto context = context_for(30);
+  auto reader = evod.stub().DownloadChampion(context.get(), request);
+  Download d;
+  v1::ChampionChunk chunk;
+  while (reader->Read(&chunk)) {
+    if (chunk.has_header()) d.header = chunk.header();
+    d.bytes += chunk.data();
+  }
+  d.status = reader->Finish();
+  return d;
+}
+
+// The champion a served job ended with is the in-process one, and its file is intact.
+void expect_champion_matches(EvodProcess& evod, const std::string& id, const Reference& ref) {
+  const Download d = download(evod, id);
+  ASSERT_TRUE(d.status.ok()) << d.status.error_message();
+  EXPECT_EQ(d.header.total_bytes(), d.bytes.size());
+  EXPECT_EQ(d.header.sha256(), sha256_hex(d.bytes));
+  const auto champion = parse_champion(d.bytes, "download");
+  ASSERT_TRUE(champion) << champion.status().message();
+  EXPECT_EQ(champion->job_id, id);
+  EXPECT_TRUE(same_bits(champion->fitness, ref.last.champion.fitness));
+  EXPECT_EQ(champion->generation, ref.last.champion.generation);
+  EXPECT_EQ(d.header.bred_generation(), ref.last.champion.generation);
+  ASSERT_EQ(champion->genes.size(), ref.last.champion_genes.size());
+  EXPECT_EQ(std::memcmp(champion->genes.data(), ref.last.champion_genes.data(), champion->genes.size() * 4), 0);
+}
+
+class Evod : public ::testing::Test {
+ protected:
+  std::string state() const { return dir_.path() + "/state"; }
+  TempDir dir_;
+};
+
+TEST_F(Evod, ServesAJobWhoseHistoryAndChampionAreTheInProcessRunsBitForBit) {
+  EvodProcess evod(state(), {"--checkpoint-every", "4"});
+  ASSERT_TRUE(evod.start());
+  const v1::JobSpec spec = analytic_spec("sphere", 13, 17, 25, 5);
+  const v1::Job job = submit(evod, spec);
+  EXPECT_EQ(job.id(), "job-000001");
+  EXPECT_EQ(job.genome_length(), 13);
+
+  // from the start: the first record, every generation once in order, then the final record
+  const Watched all = watch(evod, job.id(), 0);
+  ASSERT_TRUE(all.status.ok()) << all.status.error_message();
+  const Reference ref = reference_run(spec);
+  expect_history_matches(all.reports, ref);
+  ASSERT_FALSE(all.records.empty());
+  EXPECT_EQ(all.records.back().state(), v1::JOB_STATE_SUCCEEDED);
+  EXPECT_EQ(all.records.back().message(), "generations");
+  EXPECT_EQ(all.records.back().generation(), 25);
+
+  // from a middle generation of the finished job, and the stored history
+  const Watched middle = watch(evod, job.id(), 11);
+  ASSERT_TRUE(middle.status.ok());
+  expect_history_matches(middle.reports, ref, 11);
+  expect_history_matches(history(evod, job.id()), ref);
+
+  // the champion downloads intact, is the in-process one, and replays to its fitness
+  expect_champion_matches(evod, job.id(), ref);
+  const Download d = download(evod, job.id());
+  const auto champion = parse_champion(d.bytes, "download");
+  ASSERT_TRUE(champion);
+  const auto replayed = replay_champion(*champion, "");
+  ASSERT_TRUE(replayed) << replayed.status().message();
+  EXPECT_TRUE(replayed->identical);
+
+  // an earlier champion: the one kept at or before generation 9 (checkpoints every 4)
+  const Download early = download(evod, job.id(), 9);
+  ASSERT_TRUE(early.status.ok()) << early.status.error_message();
+  EXPECT_LE(early.header.as_of_generation(), 9);
+  EXPECT_TRUE(same_bits(early.header.fitness(),
+                        ref.stats[static_cast<std::size_t>(early.header.as_of_generation())].best_ever));
+  EXPECT_EQ(evod.stop(SIGTERM), 0);
+}
+
+TEST_F(Evod, PausedAndResumedJobEndsAsIfNeverPaused) {
+  EvodProcess evod(state(), {"--checkpoint-every", "1000", "--worker-threads", "1"});
+  ASSERT_TRUE(evod.start());
+  const v1::JobSpec spec = long_spec();
+  const v1::Job job = submit(evod, spec);
+  wait_for(evod, job.id(), [](const v1::Job& j) { return j.generation() >= 10; });
+
+  v1::JobRequest request;
+  request.set_id(job.id());
+  v1::Job paused;
+  ASSERT_TRUE(evod.stub().PauseJob(context_for(10).get(), request, &paused).ok());
+  paused = wait_for(evod, job.id(), [](const v1::Job& j) { return j.state() == v1::JOB_STATE_PAUSED; });
+  ASSERT_LT(paused.generation(), 300) << "the job ended before it could be paused: make it longer";
+  EXPECT_EQ(paused.checkpoint_generation(), paused.generation());  // the pause wrote a checkpoint
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_EQ(get(evod, job.id()).generation(), paused.generation());  // and nothing runs while paused
+
+  v1::Job resumed;
+  ASSERT_TRUE(evod.stub().ResumeJob(context_for(10).get(), request, &resumed).ok());
+  const Watched rest = watch(evod, job.id(), static_cast<std::int64_t>(paused.generation()) + 1);
+  ASSERT_TRUE(rest.status.ok()) << rest.status.error_message();
+  EXPECT_EQ(rest.records.back().state(), v1::JOB_STATE_SUCCEEDED);
+  const Reference ref = reference_run(spec);
+  expect_history_matches(rest.reports, ref, paused.generation() + 1);
+  expect_history_matches(history(evod, job.id()), ref);
+  expect_champion_matches(evod, job.id(), ref);
+}
+
+TEST_F(Evod, StoppedAndKilledServerResumesTheJobToTheSameEnd) {
+  const v1::JobSpec spec = long_spec();
+  std::string id;
+  std::int64_t stopped_at = 0;
+  std::int64_t killed_at = 0;
+  {
+    EvodProcess evod(state(), {"--checkpoint-every", "7", "--worker-threads", "1"});
+    ASSERT_TRUE(evod.start());
+    id = submit(evod, spec).id();
+    wait_for(evod, id, [](const v1::Job& j) { return j.generation() >= 5; });
+    EXPECT_EQ(evod.stop(SIGTERM), 0);  // checkpoints the running job and exits cleanly
+  }
+  {
+    // on disk between the two servers: still live, checkpointed at the generation it stopped after
+    v1::Job stored;
+    const auto bytes = read_file(state() + "/jobs/" + id + "/job.pb");
+    ASSERT_TRUE(bytes && stored.ParseFromString(*bytes));
+    EXPECT_EQ(stored.state(), v1::JOB_STATE_RUNNING);
+    EXPECT_EQ(stored.checkpoint_generation(), stored.generation());
+    EXPECT_EQ(stored.message(), "evod stopped after generation " + std::to_string(stored.generation()));
+    stopped_at = stored.generation();
+    EXPECT_GE(stopped_at, 5);
+  }
+  {
+    EvodProcess evod(state(), {"--checkpoint-every", "7", "--worker-threads", "1"});
+    ASSERT_TRUE(evod.start());
+    const v1::Job running = wait_for(evod, id, [&](const v1::Job& j) { return j.generation() >= stopped_at + 20; });
+    ASSERT_FALSE(is_final(running)) << "the job ended before it could be killed: make it longer";
+    evod.kill_now();  // kill -9 between checkpoints: the generations since the last one are lost
+    killed_at = running.generation();
+  }
+  {
+    v1::Job stored;
+    const auto bytes = read_file(state() + "/jobs/" + id + "/job.pb");
+    ASSERT_TRUE(bytes && stored.ParseFromString(*bytes));
+    EXPECT_GT(stored.checkpoint_generation(), stopped_at);  // it checkpointed after the restart
+    EXPECT_LE(stored.checkpoint_generation(), killed_at);
+  }
+  EvodProcess evod(state(), {"--checkpoint-every", "7", "--worker-threads", "1"});
+  ASSERT_TRUE(evod.start());
+  const Watched all = watch(evod, id, 0);
+  ASSERT_TRUE(all.status.ok()) << all.status.error_message();
+  EXPECT_EQ(all.records.back().state(), v1::JOB_STATE_SUCCEEDED);
+  const Reference ref = reference_run(spec);
+  expect_history_matches(all.reports, ref);
+  expect_champion_matches(evod, id, ref);
+}
+
+// On a GPU machine: a CUDA job killed mid-run resumes (its checkpoint restored into the CUDA
+// engine) and ends with the CPU reference's history and champion. Skips without a device.
+TEST_F(Evod, CudaJobKilledMidRunEndsAsTheCpuReference) {
+  const std::optional<gpu::DeviceInfo> device = gpu::cuda_device_info();
+  if (!device) GTEST_SKIP() << "no CUDA device";
+  v1::JobSpec spec = analytic_spec("rastrigin", 1000, 31, 20000, 9);
+  spec.set_backend("cuda");
+  std::string id;
+  {
+    EvodProcess evod(state(), {"--checkpoint-every", "500"});
+    ASSERT_TRUE(evod.start());
+    id = submit(evod, spec).id();
+    const v1::Job running = wait_for(evod, id, [](const v1::Job& j) { return j.generation() >= 1200; });
+    EXPECT_EQ(running.backend(), "cuda");
+    EXPECT_EQ(running.device(), device->name);
+    v1::ServerInfo info;
+    ASSERT_TRUE(evod.stub().GetServerInfo(context_for(10).get(), {}, &info).ok());
+    EXPECT_EQ(info.device_name(), device->name);
+    EXPECT_EQ(info.device_memory_reserved(), running.state_bytes());
+    ASSERT_FALSE(is_final(running)) << "the job ended before it could be killed: make it longer";
+    evod.kill_now();
+  }
+  EvodProcess evod(state(), {"--checkpoint-every", "500"});
+  ASSERT_TRUE(evod.start());
+  const Watched all = watch(evod, id, 0);
+  ASSERT_TRUE(all.status.ok()) << all.status.error_message();
+  EXPECT_EQ(all.records.back().state(), v1::JOB_STATE_SUCCEEDED) << all.records.back().message();
+  const Reference ref = reference_run(spec);
+  expect_history_matches(all.reports, ref);
+  expect_champion_matches(evod, id, ref);
+}
+
+TEST_F(Evod, CancelStopsAJobForGoodAndKeepsItsChampion) {
+  // options from a config file as well as from flags
+  const std::string config = dir_.path() + "/evod.toml";
+  ASSERT_TRUE(write_file_atomically(config, "max-running-jobs = 1\nworker-threads = 1\n").is_ok());
+  EvodProcess evod(state(), {"--config", config});
+  ASSERT_TRUE(evod.start());
+  const v1::Job first = submit(evod, long_spec());
+  const v1::Job second = submit(evod, analytic_spec("sphere", 5, 4, 3, 1));
+  EXPECT_EQ(second.state(), v1::JOB_STATE_QUEUED);  // one run slot: it waits behind the first
+
+  v1::JobRequest request;
+  request.set_id(second.id());
+  v1::Job cancelled;
+  ASSERT_TRUE(evod.stub().CancelJob(context_for(10).get(), request, &cancelled).ok());
+  EXPECT_EQ(cancelled.state(), v1::JOB_STATE_CANCELLED);  // queued: at once
+  EXPECT_EQ(evod.stub().CancelJob(context_for(10).get(), request, &cancelled).error_code(),
+            grpc::StatusCode::FAILED_PRECONDITION);
+
+  wait_for(evod, first.id(), [](const v1::Job& j) { return j.generation() >= 3; });
+  request.set_id(first.id());
+  ASSERT_TRUE(evod.stub().CancelJob(context_for(10).get(), request, &cancelled).ok());
+  const v1::Job ended = wait_for(evod, first.id(), [](const v1::Job& j) { return is_final(j); });
+  EXPECT_EQ(ended.state(), v1::JOB_STATE_CANCELLED);
+  EXPECT_LT(ended.generation(), 300);
+  const Download d = download(evod, first.id());
+  ASSERT_TRUE(d.status.ok()) << d.status.error_message();
+  EXPECT_EQ(d.header.as_of_generation(), ended.generation());
+
+  v1::ListJobsRequest list;
+  list.add_states(v1::JOB_STATE_CANCELLED);
+  (*list.mutable_labels())["suite"] = "evod-test";
+  list.set_page_size(1);
+  v1::ListJobsResponse page;
+  ASSERT_TRUE(evod.stub().ListJobs(context_for(10).get(), list, &page).ok());
+  ASSERT_EQ(page.jobs_size(), 1);
+  EXPECT_EQ(page.jobs(0).id(), first.id());
+  list.set_page_token(page.next_page_token());
+  ASSERT_TRUE(evod.stub().ListJobs(context_for(10).get(), list, &page).ok());
+  ASSERT_EQ(page.jobs_size(), 1);
+  EXPECT_EQ(page.jobs(0).id(), second.id());
+  EXPECT_TRUE(page.next_page_token().empty());
+}
+
+// Runs a small robot job to its end; its champion must replay to its recorded fitness.
+Watched run_robot_job(EvodProcess& evod, const v1::JobSpec& spec, int episodes_per_generation) {
+  const v1::Job job = submit(evod, spec);
+  const Watched all = watch(evod, job.id(), 0);
+  EXPECT_TRUE(all.status.ok()) << all.status.error_message();
+  EXPECT_EQ(all.records.back().state(), v1::JOB_STATE_SUCCEEDED) << all.records.back().message();
+  EXPECT_EQ(all.records.back().backend(), "cpu");
+  EXPECT_EQ(all.reports.size(), static_cast<std::size_t>(spec.budget().generations() + 1));
+  for (const auto& r : all.reports) {
+    EXPECT_EQ(r.episodes(), episodes_per_generation) << "generation " << r.generation();
+    EXPECT_GT(r.physics_steps(), 0);
+    EXPECT_GT(r.physics_seconds(), 0.0);
+  }
+  const Download d = download(evod, job.id());
+  EXPECT_TRUE(d.status.ok()) << d.status.error_message();
+  const auto champion = parse_champion(d.bytes, "download");
+  EXPECT_TRUE(champion) << champion.status().message();
+  if (!champion) return all;
+  EXPECT_NE(d.bytes.find("\"controller\""), std::string::npos);  // the file says what the genome is
+  const auto replayed = replay_champion(*champion, "");
+  EXPECT_TRUE(replayed) << replayed.status().message();
+  if (replayed) {
+    EXPECT_TRUE(replayed->identical);
+    EXPECT_TRUE(same_bits(replayed->fitness, all.records.back().best_fitness()));
+  }
+  return all;
+}
+
+TEST_F(Evod, WalkJobReportsItsEpisodesAndItsChampionReplaysToItsFitness) {
+  EvodProcess evod(state(), {"--worker-threads", "2"});
+  ASSERT_TRUE(evod.start());
+  v1::JobSpec spec;
+  spec.set_task("walk");
+  spec.mutable_walk()->set_robot("humanoid");
+  spec.mutable_walk()->set_hidden(4);
+  spec.mutable_walk()->set_seconds(0.5f);
+  spec.mutable_es()->set_population(4);
+  spec.mutable_budget()->set_generations(2);
+  const Watched all = run_robot_job(evod, spec, 4);                         // mu at generation 0, lambda = mu after
+  for (const auto& r : all.reports) EXPECT_LE(r.physics_steps(), 4 * 100);  // 0.5 s of 5 ms steps, or a fall
+}
+
+TEST_F(Evod, GoalJobRunsEveryTrialAndItsChampionReplaysToItsFitness) {
+  EvodProcess evod(state(), {"--worker-threads", "2"});
+  ASSERT_TRUE(evod.start());
+  v1::JobSpec spec;
+  spec.set_task("goal");
+  spec.mutable_walk()->set_robot("quadruped");
+  spec.mutable_walk()->set_hidden(3);
+  spec.mutable_walk()->set_seconds(0.4f);
+  spec.mutable_goal()->set_trials(3);
+  spec.mutable_es()->set_population(4);
+  spec.mutable_budget()->set_generations(2);
+  run_robot_job(evod, spec, 4 * 3);
+}
+
+TEST_F(Evod, AnswersTheStandardHealthCheck) {
+  EvodProcess evod(state(), {});
+  ASSERT_TRUE(evod.start());
+  // grpc.health.v1.Health/Check with an empty HealthCheckRequest; SERVING is field 1 = 1
+  auto channel = grpc::CreateChannel(evod.address(), grpc::InsecureChannelCredentials());
+  grpc::GenericStub generic(channel);
+  grpc::ByteBuffer request, response;
+  grpc::Slice empty("");
+  request = grpc::ByteBuffer(&empty, 1);
+  auto context = context_for(10);
+  std::mutex mu;
+  std::condition_variable cv;
+  bool done = false;
+  grpc::Status status;
+  generic.UnaryCall(context.get(), "/grpc.health.v1.Health/Check", grpc::StubOptions(), &request, &response,
+                    [&](grpc::Status s) {
+                      std::lock_guard lock(mu);
+                      status = s;
+                      done = true;
+                      cv.notify_all();
+                    });
+  std::unique_lock lock(mu);
+  cv.wait(lock, [&] { return done; });
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  std::vector<grpc::Slice> slices;
+  ASSERT_TRUE(response.Dump(&slices).ok());
+  std::string bytes;
+  for (const auto& slice : slices) bytes += std::string(reinterpret_cast<const char*>(slice.begin()), slice.size());
+  EXPECT_EQ(bytes, std::string("\x08\x01", 2));
+}
+
+struct BadField {
+  const char* name;
+  void (*change)(v1::JobSpec&);
+  const char* field;  // the message names it
+  const char* limit;  // and the limit
+};
+
+TEST_F(Evod, RefusesEveryInvalidFieldNamingItAndWritesNothing) {
+  EvodProcess evod(state(), {});
+  ASSERT_TRUE(evod.start());
+  const BadField cases[] = {
+      {"population", [](v1::JobSpec& s) { s.mutable_es()->set_population(1); }, "es.population = 1", "[2, 16777216]"},
+      {"offspring", [](v1::JobSpec& s) { s.mutable_es()->set_offspring(-2); }, "es.offspring = -2", "[1, 16777216]"},
+      {"crossover", [](v1::JobSpec& s) { s.mutable_es()->set_crossover_rate(1.5f); }, "es.crossover_rate = 1.5",
+       "[0, 1]"},
+      {"mutation", [](v1::JobSpec& s) { s.mutable_es()->set_mutation_rate(-0.5f); }, "es.mutation_rate = -0.5",
+       "[0, 1]"},
+      {"sigma", [](v1::JobSpec& s) { s.mutable_es()->set_mutation_sigma(NAN); }, "es.mutation_sigma = nan", "finite"},
+      {"elite", [](v1::JobSpec& s) { s.mutable_es()->set_elite_fraction(2.0f); }, "es.elite_fraction = 2", "[0, 1]"},
+      {"shaping", [](v1::JobSpec& s) { s.mutable_es()->set_shaping("tournament"); }, "es.shaping = \"tournament\"",
+       "minmax, rank"},
+      {"task", [](v1::JobSpec& s) { s.set_task("griewank"); }, "task = \"griewank\"", "sphere, rastrigin"},
+      {"dimensions", [](v1::JobSpec& s) { s.set_dimensions(0); }, "dimensions = 0", "[1, 268435456]"},
+      {"lower", [](v1::JobSpec& s) { s.set_lower(NAN); }, "lower = nan", "finite"},
+      {"bounds", [](v1::JobSpec& s) { s.set_lower(2.0f), s.set_upper(1.0f); }, "lower = 2", "below upper = 1"},
+      {"init", [](v1::JobSpec& s) { s.set_init("cauchy"); }, "init = \"cauchy\"", "uniform, normal"},
+      {"init_sigma", [](v1::JobSpec& s) { s.set_init_sigma(0.0f); }, "init_sigma = 0", "(0, 1e18]"},
+      {"generations", [](v1::JobSpec& s) { s.mutable_budget()->set_generations(0); }, "budget.generations = 0",
+       "[1, 2147483647]"},
+      {"target", [](v1::JobSpec& s) { s.mutable_budget()->set_target_fitness(INFINITY); },
+       "budget.target_fitness = inf", "finite"},
+      {"max_seconds", [](v1::JobSpec& s) { s.mutable_budget()->set_max_seconds(-1.0); }, "budget.max_seconds = -1",
+       "(0, 1e9]"},
+      {"backend", [](v1::JobSpec& s) { s.set_backend("tpu"); }, "backend = \"tpu\"", "auto, cpu, cuda"},
+      {"threads", [](v1::JobSpec& s) { s.set_threads(5000); }, "threads = 5000", "[0, 1024]"},
+      {"name", [](v1::JobSpec& s) { s.set_name(std::string(200, 'x')); }, "name has 200 bytes", "at most 128"},
+      {"label", [](v1::JobSpec& s) { (*s.mutable_labels())["Bad Key"] = "v"; }, "labels key \"Bad Key\"", "a-z"},
+      {"robot", [](v1::JobSpec& s) { s.set_task("walk"), s.mutable_walk()->set_robot("/etc/passwd"); },
+       "walk.robot = \"/etc/passwd\"", "walk.robot_file"},
+      {"robot_file", [](v1::JobSpec& s) { s.set_task("walk"), s.mutable_walk()->set_robot_file("body torso\n"); },
+       "walk.robot_file:", ""},
+      {"hidden", [](v1::JobSpec& s) { s.set_task("walk"), s.mutable_walk()->set_hidden(0); }, "walk.hidden = 0",
+       "[1, 8192]"},
+      {"episode", [](v1::JobSpec& s) { s.set_task("walk"), s.mutable_walk()->set_seconds(-1.0f); }, "walk.seconds = -1",
+       "(0, 3600]"},
+      {"control", [](v1::JobSpec& s) { s.set_task("walk"), s.mutable_walk()->set_control_every(0); },
+       "walk.control_every = 0", "[1, 1000]"},
+      {"fall", [](v1::JobSpec& s) { s.set_task("walk"), s.mutable_walk()->set_fall_height_fraction(1.0f); },
+       "walk.fall_height_fraction = 1", "[0, 1)"},
+  };
+  for (const BadField& c : cases) {
+    v1::JobSpec spec = analytic_spec("sphere", 4, 4, 2, 1);
+    c.change(spec);
+    v1::Job job;
+    const grpc::Status s = evod.stub().SubmitJob(context_for(10).get(), spec, &job);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << c.name << ": " << s.error_message();
+    EXPECT_NE(s.error_message().find(c.field), std::string::npos) << c.name << ": " << s.error_message();
+    EXPECT_NE(s.error_message().find(c.limit), std::string::npos) << c.name << ": " << s.error_message();
+  }
+  // nothing was written for any of them
+  EXPECT_TRUE(std::filesystem::is_empty(state() + "/jobs"));
+  v1::ListJobsResponse page;
+  ASSERT_TRUE(evod.stub().ListJobs(context_for(10).get(), {}, &page).ok());
+  EXPECT_EQ(page.jobs_size(), 0);
+
+  // unknown ids are NOT_FOUND everywhere
+  v1::JobRequest unknown;
+  unknown.set_id("job-424242");
+  v1::Job job;
+  EXPECT_EQ(evod.stub().GetJob(context_for(10).get(), unknown, &job).error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(evod.stub().CancelJob(context_for(10).get(), unknown, &job).error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(evod.stub().PauseJob(context_for(10).get(), unknown, &job).error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(evod.stub().ResumeJob(context_for(10).get(), unknown, &job).error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(watch(evod, "job-424242", 0).status.error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(download(evod, "job-424242").status.error_code(), grpc::StatusCode::NOT_FOUND);
+  v1::GetHistoryRequest h;
+  h.set_id("job-424242");
+  v1::GetHistoryResponse hr;
+  EXPECT_EQ(evod.stub().GetHistory(context_for(10).get(), h, &hr).error_code(), grpc::StatusCode::NOT_FOUND);
+
+  v1::ServerInfo info;
+  ASSERT_TRUE(evod.stub().GetServerInfo(context_for(10).get(), {}, &info).ok());
+  EXPECT_EQ(info.version(), evo_version());
+  EXPECT_EQ(info.jobs_total(), 0);
+}
+
+}  // namespace
+}  // namespace evo
