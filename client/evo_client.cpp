@@ -422,6 +422,7 @@ Status apply_flags(const SubmitFlags& f, v1::JobSpec* spec) {
   if (f.hidden) spec->mutable_walk()->set_hidden(*f.hidden);
   if (f.episode_seconds) spec->mutable_walk()->set_seconds(*f.episode_seconds);
   if (f.control_every) spec->mutable_walk()->set_control_every(*f.control_every);
+  if (f.placement) spec->mutable_walk()->set_placement(*f.placement);
   if (f.goal_trials) spec->mutable_goal()->set_trials(*f.goal_trials);
   if (f.goal_min_distance) spec->mutable_goal()->set_min_distance(*f.goal_min_distance);
   if (f.goal_max_distance) spec->mutable_goal()->set_max_distance(*f.goal_max_distance);

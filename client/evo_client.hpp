@@ -160,6 +160,7 @@ struct SubmitFlags {
   std::optional<std::int32_t> hidden;
   std::optional<float> episode_seconds;
   std::optional<std::int32_t> control_every;
+  std::optional<std::string> placement;
   std::optional<std::int32_t> goal_trials;
   std::optional<float> goal_min_distance;
   std::optional<float> goal_max_distance;

@@ -179,6 +179,7 @@ int main(int argc, char** argv) {
     add_optional(sub, "--hidden", flags.hidden, "walk, goal: Elman hidden neurons");
     add_optional(sub, "--episode-seconds", flags.episode_seconds, "walk, goal: simulated seconds per episode");
     add_optional(sub, "--control-every", flags.control_every, "walk, goal: physics steps per controller step");
+    add_optional(sub, "--placement", flags.placement, "walk, goal: where controllers run: auto, cpu or gpu");
     add_optional(sub, "--goal-trials", flags.goal_trials, "goal: episodes per individual, one destination each");
     add_optional(sub, "--goal-min-distance", flags.goal_min_distance, "goal: nearest destination, m");
     add_optional(sub, "--goal-max-distance", flags.goal_max_distance, "goal: farthest destination, m");

@@ -40,6 +40,9 @@ int main(int argc, char** argv) {
   app.add_option("--episode-seconds", spec.walk.seconds, "walk: simulated seconds per episode")->capture_default_str();
   app.add_option("--control-every", spec.walk.control_every, "walk: physics steps per controller step")
       ->capture_default_str();
+  app.add_option("--placement", spec.walk.placement, "walk, goal: where controllers run: auto, cpu or gpu")
+      ->transform(CLI::CheckedTransformer(std::map<std::string, evo::Placement>{
+          {"auto", evo::Placement::kAuto}, {"cpu", evo::Placement::kCpu}, {"gpu", evo::Placement::kGpu}}));
   app.add_option("--population", spec.es.population, "mu: parents per generation")->capture_default_str();
   app.add_option("--offspring", spec.es.offspring, "lambda: offspring per generation (0: mu)")->capture_default_str();
   app.add_option("--generations", spec.generations, "budget in generations")->capture_default_str();

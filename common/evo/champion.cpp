@@ -19,7 +19,8 @@ json to_json(const JobSpec& s) {
                {"hidden", s.walk.hidden},
                {"seconds", s.walk.seconds},
                {"control_every", s.walk.control_every},
-               {"fall_height_fraction", s.walk.fall_height_fraction}};
+               {"fall_height_fraction", s.walk.fall_height_fraction},
+               {"placement", placement_name(s.walk.placement)}};
   json goal = {{"trials", s.goal.trials}, {"min_distance", s.goal.min_distance}, {"max_distance", s.goal.max_distance}};
   json j = {{"task", s.task},
             {"dimensions", s.dimensions},
@@ -44,6 +45,8 @@ JobSpec spec_from_json(const json& j) {
   const json& walk = j.at("walk");
   s.walk.robot = walk.at("robot").get<std::string>();
   s.walk.robot_file = walk.value("robot_file", "");
+  const std::string placement = walk.value("placement", "auto");
+  s.walk.placement = placement == "gpu" ? Placement::kGpu : placement == "cpu" ? Placement::kCpu : Placement::kAuto;
   s.walk.hidden = walk.at("hidden").get<int>();
   s.walk.seconds = walk.at("seconds").get<float>();
   s.walk.control_every = walk.at("control_every").get<int>();

@@ -189,6 +189,18 @@ const char* init_distribution_name(InitDistribution d) {
   return d == InitDistribution::kUniform ? "uniform" : "normal";
 }
 
+const char* placement_name(Placement p) {
+  switch (p) {
+    case Placement::kAuto:
+      return "auto";
+    case Placement::kCpu:
+      return "cpu";
+    case Placement::kGpu:
+      return "gpu";
+  }
+  return "unknown";
+}
+
 const char* backend_name(Backend b) {
   switch (b) {
     case Backend::kAuto:

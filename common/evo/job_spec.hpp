@@ -47,6 +47,13 @@ struct EsParams {
   Shaping shaping = Shaping::kMinMax;
 };
 
+// Where the controllers of a robot task run; results are the same bits either way.
+enum class Placement {
+  kAuto,  // picked per job (this version: always the CPU, the only placement it has)
+  kCpu,   // inside the physics workers, one Elman step per robot per control step
+  kGpu,   // batched on the device for all robots of a shard (the batched GPU loop; not in this version)
+};
+
 // The walk task: an Elman controller drives a robot; fitness is the forward distance.
 struct WalkSpec {
   std::string robot = "humanoid";     // a built-in robot (humanoid, quadruped) or a .robot file path
@@ -55,6 +62,7 @@ struct WalkSpec {
   float seconds = 10.0f;              // simulated episode length, s
   int control_every = 2;              // physics steps per controller step
   float fall_height_fraction = 0.5f;  // fallen when the torso is below this x its initial height
+  Placement placement = Placement::kAuto;
 };
 
 // The goal task: walk toward a destination that only the controller's goal sensors reveal.
@@ -157,5 +165,6 @@ Expected<JobModel> compile_job(const JobSpec& spec);
 const char* shaping_name(Shaping s);
 const char* init_distribution_name(InitDistribution d);
 const char* backend_name(Backend b);
+const char* placement_name(Placement p);
 
 }  // namespace evo

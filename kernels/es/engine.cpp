@@ -302,6 +302,11 @@ Expected<std::unique_ptr<Engine>> make_engine(const JobModel& m, const LaunchSha
       return Status{StatusCode::kFailedPrecondition,
                     "the " + m.spec.task + " task needs a physics evaluator (server/sim)"};
     }
+    if (m.spec.walk.placement == Placement::kGpu) {
+      return unavailable(
+          "walk.placement = gpu is not available in this version: the batched GPU controller loop is still to come; "
+          "use placement cpu or auto (results are the same)");
+    }
     if (m.backend == Backend::kCuda) {
       return unavailable("backend = cuda is not available for task = " + m.spec.task +
                          " in this version: its batched GPU controller loop is "

@@ -56,6 +56,11 @@ Status failed_precondition(const std::string& message) { return {StatusCode::kFa
 // The backend a compiled job will run on here, or why it cannot run on this server at all.
 Expected<Backend> resolve_backend(const JobModel& m, bool have_device) {
   if (is_robot_task(m.kind)) {
+    if (m.spec.walk.placement == Placement::kGpu) {
+      return failed_precondition(
+          "walk.placement = \"gpu\" is not available in this version (the batched GPU controller loop is still to "
+          "come): use placement \"cpu\" or \"auto\"; results are the same");
+    }
     if (m.backend == Backend::kCuda) {
       return failed_precondition("backend = \"cuda\" is not available for task = \"" + m.spec.task +
                                  "\" in this version (the batched GPU controller "

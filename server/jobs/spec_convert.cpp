@@ -47,6 +47,8 @@ Status pick(const char* field, const std::string& value, const std::pair<const c
 constexpr std::pair<const char*, Shaping> kShapings[] = {{"minmax", Shaping::kMinMax}, {"rank", Shaping::kRank}};
 constexpr std::pair<const char*, InitDistribution> kInits[] = {{"uniform", InitDistribution::kUniform},
                                                                {"normal", InitDistribution::kNormal}};
+constexpr std::pair<const char*, Placement> kPlacements[] = {
+    {"auto", Placement::kAuto}, {"cpu", Placement::kCpu}, {"gpu", Placement::kGpu}};
 constexpr std::pair<const char*, Backend> kBackends[] = {
     {"auto", Backend::kAuto}, {"cpu", Backend::kCpu}, {"cuda", Backend::kCuda}};
 
@@ -70,7 +72,7 @@ Status convert_walk(const v1::WalkSpec& w, WalkSpec& out) {
   if (w.has_seconds()) out.seconds = w.seconds();
   if (w.has_control_every()) out.control_every = w.control_every();
   if (w.has_fall_height_fraction()) out.fall_height_fraction = w.fall_height_fraction();
-  return Status::ok();
+  return pick("walk.placement", w.placement(), kPlacements, Placement::kAuto, out.placement);
 }
 
 }  // namespace

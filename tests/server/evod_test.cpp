@@ -534,6 +534,10 @@ TEST_F(Evod, RefusesEveryInvalidFieldNamingItAndWritesNothing) {
        "walk.control_every = 0", "[1, 1000]"},
       {"fall", [](v1::JobSpec& s) { s.set_task("walk"), s.mutable_walk()->set_fall_height_fraction(1.0f); },
        "walk.fall_height_fraction = 1", "[0, 1)"},
+      {"placement", [](v1::JobSpec& s) { s.set_task("walk"), s.mutable_walk()->set_placement("fpga"); },
+       "walk.placement = \"fpga\"", "auto, cpu, gpu"},
+      {"goal_trials", [](v1::JobSpec& s) { s.set_task("goal"), s.mutable_goal()->set_trials(65); }, "goal.trials = 65",
+       "[1, 64]"},
   };
   for (const BadField& c : cases) {
     v1::JobSpec spec = analytic_spec("sphere", 4, 4, 2, 1);
@@ -544,6 +548,15 @@ TEST_F(Evod, RefusesEveryInvalidFieldNamingItAndWritesNothing) {
     EXPECT_NE(s.error_message().find(c.field), std::string::npos) << c.name << ": " << s.error_message();
     EXPECT_NE(s.error_message().find(c.limit), std::string::npos) << c.name << ": " << s.error_message();
   }
+  // what this server cannot run is refused as a precondition, not as a bad value
+  v1::JobSpec gpu_controllers = analytic_spec("sphere", 4, 4, 2, 1);
+  gpu_controllers.set_task("walk");
+  gpu_controllers.mutable_walk()->set_placement("gpu");
+  v1::Job refused;
+  const grpc::Status s = evod.stub().SubmitJob(context_for(10).get(), gpu_controllers, &refused);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION) << s.error_message();
+  EXPECT_NE(s.error_message().find("walk.placement = \"gpu\""), std::string::npos) << s.error_message();
+
   // nothing was written for any of them
   EXPECT_TRUE(std::filesystem::is_empty(state() + "/jobs"));
   v1::ListJobsResponse page;
