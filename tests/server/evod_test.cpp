@@ -454,6 +454,15 @@ TEST_F(Evod, GoalJobRunsEveryTrialAndItsChampionReplaysToItsFitness) {
   run_robot_job(evod, spec, 4 * 3);
 }
 
+// bytes of a ByteBuffer
+std::string bytes_of(grpc::ByteBuffer& buffer) {
+  std::vector<grpc::Slice> slices;
+  std::string bytes;
+  if (!buffer.Dump(&slices).ok()) return bytes;
+  for (const auto& slice : slices) bytes += std::string(reinterpret_cast<const char*>(slice.begin()), slice.size());
+  return bytes;
+}
+
 TEST_F(Evod, AnswersTheStandardHealthCheck) {
   EvodProcess evod(state(), {});
   ASSERT_TRUE(evod.start());
@@ -478,11 +487,59 @@ TEST_F(Evod, AnswersTheStandardHealthCheck) {
   std::unique_lock lock(mu);
   cv.wait(lock, [&] { return done; });
   ASSERT_TRUE(status.ok()) << status.error_message();
-  std::vector<grpc::Slice> slices;
-  ASSERT_TRUE(response.Dump(&slices).ok());
-  std::string bytes;
-  for (const auto& slice : slices) bytes += std::string(reinterpret_cast<const char*>(slice.begin()), slice.size());
-  EXPECT_EQ(bytes, std::string("\x08\x01", 2));
+  EXPECT_EQ(bytes_of(response), std::string("\x08\x01", 2));
+}
+
+// One request and its first answer on the reflection stream, as raw protobuf bytes.
+class ReflectionCall final : public grpc::ClientBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer> {
+ public:
+  ReflectionCall(grpc::GenericStub& stub, grpc::ClientContext* context, const std::string& request) {
+    grpc::Slice slice(request);
+    request_ = grpc::ByteBuffer(&slice, 1);
+    stub.PrepareBidiStreamingCall(context, "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo",
+                                  grpc::StubOptions(), this);
+    StartWrite(&request_);
+    StartRead(&response_);
+    StartCall();
+  }
+  void OnWriteDone(bool) override { StartWritesDone(); }
+  void OnReadDone(bool ok) override {
+    if (ok) answer_ = bytes_of(response_);
+  }
+  void OnDone(const grpc::Status& s) override {
+    std::lock_guard lock(mu_);
+    status_ = s;
+    done_ = true;
+    cv_.notify_all();
+  }
+  // waits for the end of the call
+  std::pair<grpc::Status, std::string> result() {
+    std::unique_lock lock(mu_);
+    cv_.wait(lock, [&] { return done_; });
+    return {status_, answer_};
+  }
+
+ private:
+  grpc::ByteBuffer request_, response_;
+  std::string answer_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  bool done_ = false;
+  grpc::Status status_;
+};
+
+TEST_F(Evod, ListsItsServicesThroughServerReflection) {
+  EvodProcess evod(state(), {});
+  ASSERT_TRUE(evod.start());
+  auto channel = grpc::CreateChannel(evod.address(), grpc::InsecureChannelCredentials());
+  grpc::GenericStub generic(channel);
+  auto context = context_for(10);
+  // ServerReflectionRequest{list_services: ""}: field 7, length-delimited, empty
+  ReflectionCall call(generic, context.get(), std::string("\x3a\x00", 2));
+  const auto [status, answer] = call.result();
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  EXPECT_NE(answer.find("evo.v1.Evo"), std::string::npos);
+  EXPECT_NE(answer.find("grpc.health.v1.Health"), std::string::npos);
 }
 
 struct BadField {
