@@ -81,6 +81,14 @@ Expected<RunResult> run_job(const RunSetup& setup, RunHooks& hooks) {
     report.set_physics_steps(after.steps - before.steps);
   };
 
+  // the wall-time limit is judged on the reports' own clock, so the record shows why the job stopped
+  double reported_seconds = setup.running_seconds;
+  const auto report_done = [&](v1::GenerationReport& report) {
+    report.set_elapsed_seconds(running());
+    reported_seconds = report.elapsed_seconds();
+    return hooks.generation_done(report);
+  };
+
   es::GenerationStats stats{};
   if (setup.resume) {
     EVO_RETURN_IF_ERROR(engine.restore(*setup.resume));
@@ -93,16 +101,15 @@ Expected<RunResult> run_job(const RunSetup& setup, RunHooks& hooks) {
     if (!first) return first.status();
     stats = *first;
     v1::GenerationReport report = make_report(stats);
-    report.set_elapsed_seconds(running());
     report.set_evaluation_seconds(seconds_since(t));  // generation 0 is drawing and evaluating
     add_physics(report, {});
-    EVO_RETURN_IF_ERROR(hooks.generation_done(report));
+    EVO_RETURN_IF_ERROR(report_done(report));
     EVO_RETURN_IF_ERROR(checkpoint(false));
   }
 
   std::int64_t checkpointed = stats.generation;
   while (true) {
-    if (const char* limit = budget_reached(m, stats, running())) {
+    if (const char* limit = budget_reached(m, stats, reported_seconds)) {
       EVO_RETURN_IF_ERROR(checkpoint(true));
       return RunResult{StopRequest::kNone, limit};
     }
@@ -124,11 +131,10 @@ Expected<RunResult> run_job(const RunSetup& setup, RunHooks& hooks) {
     stats = *told;
 
     v1::GenerationReport report = make_report(stats);
-    report.set_elapsed_seconds(running());
     report.set_es_seconds(std::chrono::duration<double>(t1 - t0).count() + seconds_since(t2));
     report.set_evaluation_seconds(std::chrono::duration<double>(t2 - t1).count());
     add_physics(report, before);
-    EVO_RETURN_IF_ERROR(hooks.generation_done(report));
+    EVO_RETURN_IF_ERROR(report_done(report));
     if (stats.generation % setup.checkpoint_every == 0) {
       EVO_RETURN_IF_ERROR(checkpoint(false));
       checkpointed = stats.generation;

@@ -247,6 +247,35 @@ TEST_F(Evod, ServesAJobWhoseHistoryAndChampionAreTheInProcessRunsBitForBit) {
   EXPECT_EQ(evod.stop(SIGTERM), 0);
 }
 
+TEST_F(Evod, EachBudgetLimitEndsAJobAndIsNamed) {
+  EvodProcess evod(state(), {"--worker-threads", "1", "--max-running-jobs", "2"});
+  ASSERT_TRUE(evod.start());
+  // target fitness: sphere reaches -5 long before its 100000 generations
+  v1::JobSpec target = analytic_spec("sphere", 5, 20, 100000, 4);
+  target.mutable_budget()->set_target_fitness(-5.0f);
+  // wall time: half a second of a job that would take minutes
+  v1::JobSpec timed = long_spec();
+  timed.mutable_budget()->set_generations(1000000);
+  timed.mutable_budget()->set_max_seconds(0.5);
+  const v1::Job a = submit(evod, target);
+  const v1::Job b = submit(evod, timed);
+  const v1::Job reached = wait_for(evod, a.id(), [](const v1::Job& j) { return is_final(j); });
+  EXPECT_EQ(reached.state(), v1::JOB_STATE_SUCCEEDED);
+  EXPECT_EQ(reached.message(), "target_fitness");
+  EXPECT_GE(reached.best_fitness(), -5.0f);
+  EXPECT_LT(reached.generation(), 100000);
+  const std::vector<v1::GenerationReport> h = history(evod, a.id());
+  ASSERT_FALSE(h.empty());
+  EXPECT_GE(h.back().best_ever(), -5.0f);
+  if (h.size() > 1)
+    EXPECT_LT(h[h.size() - 2].best_ever(), -5.0f);  // it stopped at the first generation that reached it
+  const v1::Job timed_out = wait_for(evod, b.id(), [](const v1::Job& j) { return is_final(j); });
+  EXPECT_EQ(timed_out.state(), v1::JOB_STATE_SUCCEEDED);
+  EXPECT_EQ(timed_out.message(), "max_seconds");
+  EXPECT_GE(timed_out.running_seconds(), 0.5);
+  EXPECT_LT(timed_out.running_seconds(), 30.0);
+}
+
 TEST_F(Evod, PausedAndResumedJobEndsAsIfNeverPaused) {
   EvodProcess evod(state(), {"--checkpoint-every", "1000", "--worker-threads", "1"});
   ASSERT_TRUE(evod.start());
