@@ -265,10 +265,9 @@ TEST_F(Evod, EachBudgetLimitEndsAJobAndIsNamed) {
   EXPECT_GE(reached.best_fitness(), -5.0f);
   EXPECT_LT(reached.generation(), 100000);
   const std::vector<v1::GenerationReport> h = history(evod, a.id());
-  ASSERT_FALSE(h.empty());
+  ASSERT_GE(h.size(), 2u);  // generation 0 of a 5-gene sphere is far from -5
   EXPECT_GE(h.back().best_ever(), -5.0f);
-  if (h.size() > 1)
-    EXPECT_LT(h[h.size() - 2].best_ever(), -5.0f);  // it stopped at the first generation that reached it
+  EXPECT_LT(h[h.size() - 2].best_ever(), -5.0f);  // it stopped at the first generation that reached it
   const v1::Job timed_out = wait_for(evod, b.id(), [](const v1::Job& j) { return is_final(j); });
   EXPECT_EQ(timed_out.state(), v1::JOB_STATE_SUCCEEDED);
   EXPECT_EQ(timed_out.message(), "max_seconds");
