@@ -219,12 +219,6 @@ void apply_snapshot(const EsConstants& c, const Snapshot& s, PopulationView& hos
 
 namespace {
 
-std::uint64_t host_memory_bytes() {
-  const long pages = sysconf(_SC_PHYS_PAGES);
-  const long page = sysconf(_SC_PAGESIZE);
-  return pages > 0 && page > 0 ? static_cast<std::uint64_t>(pages) * static_cast<std::uint64_t>(page) : 0;
-}
-
 // The reference backend: every operator's _ref function on host memory.
 class CpuEngine final : public Engine {
  public:
@@ -283,15 +277,21 @@ class CpuEngine final : public Engine {
 
 }  // namespace
 
+std::uint64_t cpu_state_limit_bytes() {
+  const long pages = sysconf(_SC_PHYS_PAGES);
+  const long page = sysconf(_SC_PAGESIZE);
+  return pages > 0 && page > 0 ? static_cast<std::uint64_t>(pages) * static_cast<std::uint64_t>(page) / 2 : 0;
+}
+
 Expected<std::unique_ptr<Engine>> make_cpu_engine(const JobModel& m, HostEvaluator* evaluator) {
   const EsConstants c = es_constants(m);
   const std::uint64_t need = state_bytes(c);
-  const std::uint64_t have = host_memory_bytes();
-  if (need > have / 2) {
+  const std::uint64_t limit = cpu_state_limit_bytes();
+  if (need > limit) {
     return resource_exhausted("the job needs " + std::to_string(need) + " bytes of host memory for its population (" +
                               std::to_string(population_sizes(c).genes * sizeof(float)) +
-                              " of them genomes); the CPU backend allows half of the machine's " +
-                              std::to_string(have) + " bytes");
+                              " of them genomes); the CPU backend allows half of the machine's memory, " +
+                              std::to_string(limit) + " bytes");
   }
   return std::unique_ptr<Engine>(new CpuEngine(m, c, evaluator));
 }

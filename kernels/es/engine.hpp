@@ -104,6 +104,9 @@ bool cuda_device_available();
 // Bytes of state a job holds on its backend, genomes included (CUDA adds sort scratch).
 std::uint64_t state_bytes(const EsConstants& c);
 
+// The most state bytes the CPU backend takes for one job: half of the machine's memory.
+std::uint64_t cpu_state_limit_bytes();
+
 // Builds the snapshot from host copies of the state arrays.
 Snapshot make_snapshot(const EsConstants& c, std::int64_t generation, const PopulationView& host);
 

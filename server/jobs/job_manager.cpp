@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <system_error>
 #include <thread>
 
 #include "es/engine.hpp"
@@ -22,12 +23,13 @@ namespace evo::jobs {
 struct JobEntry {
   v1::Job job;
   std::vector<v1::GenerationReport> history;  // history[g] is generation g
-  std::optional<es::Snapshot> resume;         // the checkpoint its next run restores
   JobModel model;                             // compiled from job.spec, backend resolved for this server
   std::uint64_t version = 1;                  // bumped at every change of the record that watchers see
   std::vector<std::function<void()>> wakes;   // watchers waiting for the next change
   StopRequest stop = StopRequest::kNone;      // asked of the running run
   bool running = false;                       // a run thread owns the job
+  std::uint64_t device_bytes = 0;             // device memory reserved by its run (CUDA backend)
+  bool allocated = false;                     // its run has allocated them (free memory shows it)
 };
 
 namespace {
@@ -37,6 +39,8 @@ using google::protobuf::util::TimeUtil;
 constexpr int kDefaultPageSize = 100;
 constexpr int kMaxPageSize = 1000;
 constexpr int kMaxHistoryReports = 100000;
+constexpr int kDefaultHistoryReports = 10000;  // about 1 MB, under gRPC's default 4 MiB message limit
+constexpr std::size_t kMaxIdBytes = 64;
 
 bool is_final(v1::JobState s) {
   return s == v1::JOB_STATE_SUCCEEDED || s == v1::JOB_STATE_FAILED || s == v1::JOB_STATE_CANCELLED;
@@ -93,6 +97,7 @@ class JobManager::Hooks final : public RunHooks {
     job.set_device(device);
     job.set_state_bytes(state_bytes);
     if (!job.has_started_at()) *job.mutable_started_at() = TimeUtil::GetCurrentTime();
+    entry_->allocated = true;
     spdlog::info("{}: running on {} ({}), {} bytes of state", job.id(), backend, device, state_bytes);
     m_.changed(*entry_);
     m_.save(*entry_).is_ok();  // a record that lags is rewritten at the next change
@@ -121,14 +126,19 @@ class JobManager::Hooks final : public RunHooks {
   Status checkpoint(const es::Snapshot& snapshot, const std::string& champion_file, bool final) override {
     const std::string& id = entry_->job.id();
     if (!champion_file.empty()) EVO_RETURN_IF_ERROR(m_.store_->save_champion(id, snapshot.generation, champion_file));
-    EVO_RETURN_IF_ERROR(final ? m_.store_->seal(id) : m_.store_->save_checkpoint(id, snapshot));
+    // at the end only the history must be durable: the run's owner saves the final record, then
+    // drops the checkpoint (a crash in between finds the checkpoint and ends the job again)
+    if (final) return m_.store_->sync_history(id);
+    EVO_RETURN_IF_ERROR(m_.store_->save_checkpoint(id, snapshot));
+    const WakeWatchers wake(m_);
     std::lock_guard lock(m_.mu_);
-    if (!final) {
-      entry_->job.set_checkpoint_generation(snapshot.generation);
-      entry_->resume = snapshot;
-      spdlog::debug("{}: checkpoint at generation {}", id, snapshot.generation);
+    entry_->job.set_checkpoint_generation(snapshot.generation);
+    spdlog::debug("{}: checkpoint at generation {}", id, snapshot.generation);
+    m_.changed(*entry_);
+    if (Status s = m_.save(*entry_); !s.is_ok()) {
+      spdlog::warn("{}: record not saved at its checkpoint (rewritten at the next change): {}", id, s.message());
     }
-    return m_.save(*entry_);
+    return Status::ok();
   }
 
   StopRequest stop_requested() override {
@@ -212,9 +222,10 @@ Expected<std::unique_ptr<JobManager>> JobManager::open(const ManagerConfig& conf
       if (!model) {
         job.set_state(v1::JOB_STATE_FAILED);
         job.set_message("evod cannot run it any more: " + model.status().message());
+        *job.mutable_finished_at() = TimeUtil::GetCurrentTime();
       } else {
         entry->model = std::move(*model);
-        entry->resume = std::move(stored.checkpoint);
+        const std::int64_t resume_at = stored.checkpoint_generation;
         // the record goes back to the checkpoint; the generations after it are recomputed
         const v1::GenerationReport* last = entry->history.empty() ? nullptr : &entry->history.back();
         job.set_generation(last ? last->generation() : -1);
@@ -222,16 +233,15 @@ Expected<std::unique_ptr<JobManager>> JobManager::open(const ManagerConfig& conf
         job.set_best_fitness(last ? last->best_ever() : std::numeric_limits<float>::quiet_NaN());
         job.set_best_generation(last ? last->best_ever_generation() : -1);
         job.set_running_seconds(last ? last->elapsed_seconds() : 0.0);
-        job.set_checkpoint_generation(entry->resume ? entry->resume->generation : -1);
-        if (job.state() == v1::JOB_STATE_RUNNING) {
-          job.set_state(v1::JOB_STATE_QUEUED);
-          job.set_message(entry->resume ? "recovered: continues from its checkpoint at generation " +
-                                              std::to_string(entry->resume->generation)
-                                        : "recovered: starts again from generation 0");
-        }
+        job.set_checkpoint_generation(resume_at);
+        const std::string from = resume_at >= 0
+                                     ? "continues from its checkpoint at generation " + std::to_string(resume_at)
+                                     : "starts again from generation 0";
+        if (job.state() == v1::JOB_STATE_RUNNING) job.set_state(v1::JOB_STATE_QUEUED);
+        job.set_message(job.state() == v1::JOB_STATE_PAUSED ? "recovered, paused: " + from : "recovered: " + from);
       }
       spdlog::info("{}: recovered, {}: {}", job.id(), state_name(job.state()), job.message());
-      m->save(*entry).is_ok();
+      if (m->save(*entry).is_ok() && is_final(job.state())) m->store_->drop_checkpoint(job.id()).is_ok();
     }
     m->jobs_.emplace(job.id(), std::move(entry));
   }
@@ -242,6 +252,10 @@ Expected<std::unique_ptr<JobManager>> JobManager::open(const ManagerConfig& conf
 JobManager::~JobManager() { shutdown(); }
 
 Expected<std::shared_ptr<JobManager::Entry>> JobManager::find(const std::string& id) const {
+  if (id.empty() || id.size() > kMaxIdBytes) {
+    return invalid_argument("id has " + std::to_string(id.size()) + " bytes: must be 1 to " +
+                            std::to_string(kMaxIdBytes) + ", e.g. \"job-000001\"");
+  }
   const auto it = jobs_.find(id);
   if (it == jobs_.end()) return not_found(id);
   return it->second;
@@ -279,6 +293,13 @@ Expected<v1::Job> JobManager::submit(const v1::JobSpec& wire) {
   auto backend = resolve_backend(*model, device.has_value());
   if (!backend) return backend.status();
   const std::uint64_t bytes = es::state_bytes(es::es_constants(*model));
+  if (*backend == Backend::kCpu && bytes > es::cpu_state_limit_bytes()) {
+    return resource_exhausted("the job needs " + std::to_string(bytes) +
+                              " bytes of host memory; the CPU backend "
+                              "allows " +
+                              std::to_string(es::cpu_state_limit_bytes()) +
+                              " (half of this machine's): use fewer individuals or genes");
+  }
   if (*backend == Backend::kCuda && bytes > device->total_bytes) {
     return resource_exhausted("the job needs " + std::to_string(bytes) + " bytes of device memory; " + device->name +
                               " has " + std::to_string(device->total_bytes) + " in all (" +
@@ -312,14 +333,23 @@ Expected<v1::Job> JobManager::submit(const v1::JobSpec& wire) {
   return entry->job;
 }
 
+std::uint64_t JobManager::reserved_device_bytes() const {
+  std::uint64_t reserved = 0;
+  for (const auto& [id, e] : jobs_) reserved += e->running ? e->device_bytes : 0;
+  return reserved;
+}
+
 bool JobManager::admit(const Entry& entry, std::string& waiting_for) const {
   if (entry.model.backend != Backend::kCuda) return true;
   const std::optional<gpu::DeviceInfo> device = gpu::cuda_device_info();
   const std::uint64_t need = entry.job.state_bytes();
-  if (device && need <= device->free_bytes) return true;
-  waiting_for = "waiting for device memory: needs " + std::to_string(need) + " bytes, " +
-                std::to_string(device ? device->free_bytes : 0) + " free, " + std::to_string(reserved_device_bytes_) +
-                " reserved by running jobs";
+  // runs that have started but not yet allocated still take from what is free now
+  std::uint64_t starting = 0;
+  for (const auto& [id, e] : jobs_) starting += e->running && !e->allocated ? e->device_bytes : 0;
+  const std::uint64_t free = device ? device->free_bytes : 0;
+  if (device && need + starting <= free) return true;
+  waiting_for = "waiting for device memory: needs " + std::to_string(need) + " bytes, " + std::to_string(free) +
+                " free, " + std::to_string(reserved_device_bytes()) + " reserved by running jobs";
   return false;
 }
 
@@ -348,11 +378,20 @@ void JobManager::start(const std::shared_ptr<Entry>& entry) {
   entry->stop = StopRequest::kNone;
   entry->job.set_state(v1::JOB_STATE_RUNNING);
   entry->job.set_message("");
-  if (entry->model.backend == Backend::kCuda) reserved_device_bytes_ += entry->job.state_bytes();
+  entry->device_bytes = entry->model.backend == Backend::kCuda ? entry->job.state_bytes() : 0;
+  entry->allocated = false;
   save(*entry).is_ok();
   changed(*entry);
   ++active_runs_;
-  std::thread([this, entry] { run(entry); }).detach();
+  try {
+    std::thread([this, entry] { run(entry); }).detach();
+  } catch (const std::system_error& e) {
+    --active_runs_;
+    entry->running = false;
+    entry->job.set_state(v1::JOB_STATE_QUEUED);
+    entry->job.set_message(std::string("evod could not start a thread for it, retried at the next change: ") +
+                           e.what());
+  }
 }
 
 void JobManager::run(std::shared_ptr<Entry> entry) {
@@ -363,11 +402,24 @@ void JobManager::run(std::shared_ptr<Entry> entry) {
     setup.model = entry->model;
     setup.threads = entry->model.threads > 0 ? entry->model.threads : config_.worker_threads;
     setup.checkpoint_every = config_.checkpoint_every;
-    setup.resume = entry->resume;
     setup.running_seconds = entry->job.running_seconds();
   }
-  Hooks hooks(*this, entry);
-  const Expected<RunResult> result = run_job(setup, hooks);
+  // the checkpoint is read here, outside the lock: it can be as large as the population
+  const Expected<RunResult> result = [&]() -> Expected<RunResult> {
+    try {
+      if (entry->job.checkpoint_generation() >= 0) {
+        auto snapshot = store_->load_checkpoint(setup.id);
+        if (!snapshot) return snapshot.status();
+        setup.resume = std::move(*snapshot);
+      }
+      Hooks hooks(*this, entry);
+      return run_job(setup, hooks);
+    } catch (const std::bad_alloc&) {
+      return resource_exhausted("out of host memory");
+    } catch (const std::exception& e) {
+      return internal_error(std::string("unexpected exception: ") + e.what());
+    }
+  }();
 
   {
     const WakeWatchers wake(*this);
@@ -376,18 +428,18 @@ void JobManager::run(std::shared_ptr<Entry> entry) {
     const auto end = [&](v1::JobState state, const std::string& message) {
       job.set_state(state);
       job.set_message(message);
-      if (is_final(state)) {
-        *job.mutable_finished_at() = TimeUtil::GetCurrentTime();
-        entry->resume.reset();
-      }
+      if (is_final(state)) *job.mutable_finished_at() = TimeUtil::GetCurrentTime();
     };
+    // a cancel that came while the run was stopping for another reason still wins
+    const bool cancelled =
+        result && (result->stopped_by == StopRequest::kCancel || entry->stop == StopRequest::kCancel);
     if (!result) {
+      store_->sync_history(job.id()).is_ok();
       end(v1::JOB_STATE_FAILED,
           std::string(status_code_name(result.status().code())) + ": " + result.status().message());
-      store_->seal(job.id()).is_ok();
     } else if (result->stopped_by == StopRequest::kNone) {
       end(v1::JOB_STATE_SUCCEEDED, result->budget);
-    } else if (result->stopped_by == StopRequest::kCancel) {
+    } else if (cancelled) {
       end(v1::JOB_STATE_CANCELLED, "cancelled after generation " + std::to_string(job.generation()));
     } else if (result->stopped_by == StopRequest::kPause) {
       end(v1::JOB_STATE_PAUSED, "paused after generation " + std::to_string(job.generation()));
@@ -395,9 +447,10 @@ void JobManager::run(std::shared_ptr<Entry> entry) {
       job.set_message("evod stopped after generation " + std::to_string(job.generation()));
     }
     spdlog::info("{}: {}: {}", job.id(), state_name(job.state()), job.message());
-    if (entry->model.backend == Backend::kCuda) reserved_device_bytes_ -= job.state_bytes();
     entry->running = false;
-    save(*entry).is_ok();
+    entry->device_bytes = 0;
+    // the final record first, then the checkpoint goes: a crash between them only ends the job again
+    if (save(*entry).is_ok() && is_final(job.state())) store_->drop_checkpoint(job.id()).is_ok();
     changed(*entry);
     schedule();
   }
@@ -455,16 +508,16 @@ Expected<v1::Job> JobManager::cancel(const std::string& id) {
     }
     if (e.running) {
       e.stop = StopRequest::kCancel;
-      e.job.set_message("cancel requested: stops after generation " + std::to_string(e.job.generation() + 1));
+      e.job.set_message("cancel requested: stops after the current generation");
     } else {
-      e.job.set_state(v1::JOB_STATE_CANCELLED);
       e.job.set_message("cancelled while " + state_name(e.job.state()));
+      e.job.set_state(v1::JOB_STATE_CANCELLED);
       *e.job.mutable_finished_at() = TimeUtil::GetCurrentTime();
-      e.resume.reset();
-      EVO_RETURN_IF_ERROR(store_->seal(id));
-      spdlog::info("{}: cancelled", id);
+      EVO_RETURN_IF_ERROR(store_->sync_history(id));
+      spdlog::info("{}: {}", id, e.job.message());
     }
     EVO_RETURN_IF_ERROR(save(e));
+    if (is_final(e.job.state())) store_->drop_checkpoint(id).is_ok();
     changed(e);
     return e.job;
   }
@@ -483,7 +536,7 @@ Expected<v1::Job> JobManager::pause(const std::string& id) {
     if (e.running) {
       if (e.stop != StopRequest::kNone) return failed_precondition(id + " is already stopping: " + e.job.message());
       e.stop = StopRequest::kPause;
-      e.job.set_message("pause requested: stops after generation " + std::to_string(e.job.generation() + 1));
+      e.job.set_message("pause requested: stops after the current generation");
     } else {
       e.job.set_state(v1::JOB_STATE_PAUSED);
       e.job.set_message("paused while queued");
@@ -506,8 +559,9 @@ Expected<v1::Job> JobManager::resume(const std::string& id) {
       return failed_precondition(id + " is " + state_name(e.job.state()) + ": only paused jobs resume");
     }
     e.job.set_state(v1::JOB_STATE_QUEUED);
-    e.job.set_message(e.resume ? "resumed: continues from generation " + std::to_string(e.resume->generation)
-                               : "resumed");
+    e.job.set_message(e.job.checkpoint_generation() >= 0
+                          ? "resumed: continues from generation " + std::to_string(e.job.checkpoint_generation())
+                          : "resumed");
     spdlog::info("{}: resumed", id);
     EVO_RETURN_IF_ERROR(save(e));
     changed(e);
@@ -525,7 +579,7 @@ Expected<v1::GetHistoryResponse> JobManager::history(const v1::GetHistoryRequest
     return invalid_argument("max_reports = " + std::to_string(request.max_reports()) +
                             " is out of range: must be in [0, " + std::to_string(kMaxHistoryReports) + "]");
   }
-  const std::int64_t most = request.max_reports() == 0 ? kMaxHistoryReports : request.max_reports();
+  const std::int64_t most = request.max_reports() == 0 ? kDefaultHistoryReports : request.max_reports();
   std::lock_guard lock(mu_);
   auto found = find(request.id());
   if (!found) return found.status();
@@ -535,7 +589,7 @@ Expected<v1::GetHistoryResponse> JobManager::history(const v1::GetHistoryRequest
   const std::int64_t to = std::min(size, from + most);
   v1::GetHistoryResponse response;
   for (std::int64_t g = from; g < to; ++g) *response.add_reports() = history[static_cast<std::size_t>(g)];
-  response.set_next_generation(to);
+  response.set_next_generation(std::max(request.from_generation(), to));
   response.set_more_available(to < size);
   return response;
 }
@@ -589,7 +643,7 @@ v1::ServerInfo JobManager::info() const {
   info.set_max_running_jobs(config_.max_running_jobs);
   *info.mutable_started_at() = TimeUtil::MillisecondsToTimestamp(started_unix_ms_);
   std::lock_guard lock(mu_);
-  info.set_device_memory_reserved(reserved_device_bytes_);
+  info.set_device_memory_reserved(reserved_device_bytes());
   for (const auto& [id, e] : jobs_) {
     const v1::JobState s = e->job.state();
     info.set_jobs_running(info.jobs_running() + (s == v1::JOB_STATE_RUNNING ? 1 : 0));

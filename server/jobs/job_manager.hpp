@@ -111,16 +111,16 @@ class JobManager {
   void wake_watchers();             // mu_ not held: calls the wakes taken so far
   Status save(const Entry& entry);  // mu_ held
   bool admit(const Entry& entry, std::string& waiting_for) const;  // mu_ held
+  std::uint64_t reserved_device_bytes() const;                     // mu_ held: by running jobs
 
   ManagerConfig config_;
   std::unique_ptr<store::JobStore> store_;
   mutable std::mutex mu_;
-  std::condition_variable stopped_;                     // signalled when a run ends
-  std::map<std::string, std::shared_ptr<Entry>> jobs_;  // by id, which sorts by submission
-  std::vector<std::function<void()>> deferred_wakes_;   // called outside mu_, since they call back in
+  std::condition_variable stopped_;                                     // signalled when a run ends
+  std::map<std::string, std::shared_ptr<Entry>, store::IdOrder> jobs_;  // by id, which sorts by submission
+  std::vector<std::function<void()>> deferred_wakes_;                   // called outside mu_, since they call back in
   int active_runs_ = 0;
   bool shutting_down_ = false;
-  std::uint64_t reserved_device_bytes_ = 0;
   std::int64_t started_unix_ms_ = 0;
 };
 

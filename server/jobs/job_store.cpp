@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <charconv>
 #include <cstring>
 #include <filesystem>
 
@@ -69,13 +70,17 @@ std::string champion_name(std::int64_t as_of) {
   return buf;
 }
 
-// generations of the champion files of a job, ascending
+// generations of the champion files of a job, ascending; other names are not ours and are skipped
 std::vector<std::int64_t> champion_generations(const std::string& dir) {
   std::vector<std::int64_t> gens;
   std::error_code ec;
   for (const auto& entry : fs::directory_iterator(dir, ec)) {
     const std::string name = entry.path().filename().string();
-    if (name.size() == 17 && name.ends_with(".json")) gens.push_back(std::stoll(name.substr(0, 12)));
+    std::int64_t g = 0;
+    if (name.size() == 17 && name.ends_with(".json") &&
+        std::from_chars(name.data(), name.data() + 12, g).ptr == name.data() + 12) {
+      gens.push_back(g);
+    }
   }
   std::sort(gens.begin(), gens.end());
   return gens;
@@ -109,9 +114,14 @@ Expected<std::vector<StoredJob>> JobStore::recover() {
     last_id_ = std::max<std::int64_t>(last_id_, std::atoll(name.c_str() + 4));
   }
   if (ec) return unavailable("cannot list " + dir_ + "/jobs: " + ec.message());
-  std::sort(ids.begin(), ids.end());
+  std::sort(ids.begin(), ids.end(), IdOrder{});
   std::vector<StoredJob> jobs;
   for (const auto& id : ids) {
+    // a directory without a record is a submission that crashed before it was accepted
+    if (!fs::exists(job_dir(id) + kJobFile)) {
+      fs::remove_all(job_dir(id), ec);
+      continue;
+    }
     auto one = recover_one(id);
     if (!one) {
       StoredJob broken;
@@ -147,7 +157,6 @@ Expected<StoredJob> JobStore::recover_one(const std::string& id) {
     auto snapshot = es::read_checkpoint(dir + kCheckpointFile);
     if (snapshot) {
       resume_after = snapshot->generation;
-      stored.checkpoint = std::move(*snapshot);
     } else {
       spdlog::warn("{}: checkpoint unusable, the job starts again from generation 0: {}", id,
                    snapshot.status().message());
@@ -162,9 +171,11 @@ Expected<StoredJob> JobStore::recover_one(const std::string& id) {
     stored.history.push_back(std::move(r));
   }
   if (static_cast<std::int64_t>(stored.history.size()) != resume_after + 1) {
-    return internal_error(dir + kHistoryFile + " ends at generation " + std::to_string(stored.history.size() - 1) +
-                          ", before its checkpoint's " + std::to_string(resume_after));
+    return internal_error(dir + kHistoryFile + " holds " + std::to_string(stored.history.size()) +
+                          " generations, fewer than its checkpoint at generation " + std::to_string(resume_after) +
+                          " needs");
   }
+  stored.checkpoint_generation = resume_after;
   std::string kept;
   for (const auto& r : stored.history) kept += frame(r);
   EVO_RETURN_IF_ERROR(write_file_atomically(dir + kHistoryFile, kept));
@@ -179,8 +190,9 @@ Status JobStore::create(const v1::Job& job) {
   std::error_code ec;
   fs::create_directories(dir + kChampionsDir, ec);
   if (ec) return unavailable("cannot create " + dir + ": " + ec.message());
-  const Status s = save_job(job);
-  if (!s.is_ok()) fs::remove_all(dir, ec);  // nothing half-written for a job that was not accepted
+  Status s = save_job(job);
+  if (s.is_ok()) s = sync_file(dir_ + "/jobs");  // the new directory's entry survives a power loss
+  if (!s.is_ok()) fs::remove_all(dir, ec);       // nothing half-written for a job that was not accepted
   return s;
 }
 
@@ -204,11 +216,16 @@ Status JobStore::save_checkpoint(const std::string& id, const es::Snapshot& snap
   return es::write_checkpoint(job_dir(id) + kCheckpointFile, snapshot);
 }
 
-Status JobStore::seal(const std::string& id) {
-  EVO_RETURN_IF_ERROR(sync_file(job_dir(id) + kHistoryFile));
+Expected<es::Snapshot> JobStore::load_checkpoint(const std::string& id) const {
+  return es::read_checkpoint(job_dir(id) + kCheckpointFile);
+}
+
+Status JobStore::sync_history(const std::string& id) { return sync_file(job_dir(id) + kHistoryFile); }
+
+Status JobStore::drop_checkpoint(const std::string& id) {
   std::error_code ec;
   fs::remove(job_dir(id) + kCheckpointFile, ec);
-  return Status::ok();
+  return ec ? unavailable("cannot remove " + job_dir(id) + kCheckpointFile + ": " + ec.message()) : Status::ok();
 }
 
 Status JobStore::save_champion(const std::string& id, std::int64_t as_of, const std::string& bytes) {

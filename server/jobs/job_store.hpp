@@ -27,7 +27,7 @@ namespace evo::store {
 struct StoredJob {
   v1::Job job;
   std::vector<v1::GenerationReport> history;  // generations 0 .. checkpoint, or empty
-  std::optional<es::Snapshot> checkpoint;
+  std::int64_t checkpoint_generation = -1;    // of the usable checkpoint; -1: none (start afresh)
 };
 
 // The state directory.
@@ -51,8 +51,12 @@ class JobStore {
   Status append_report(const std::string& id, const v1::GenerationReport& report);
   // Makes the reports durable, then writes the checkpoint atomically.
   Status save_checkpoint(const std::string& id, const es::Snapshot& snapshot);
-  // For a job that has ended: makes its history durable and removes its checkpoint.
-  Status seal(const std::string& id);
+  // The checkpoint a job's next run restores.
+  Expected<es::Snapshot> load_checkpoint(const std::string& id) const;
+  // Makes the reports durable (before the record of a job's end is saved).
+  Status sync_history(const std::string& id);
+  // Removes the checkpoint of a job whose final record has been saved.
+  Status drop_checkpoint(const std::string& id);
   // Writes the champion file as of generation `as_of`.
   Status save_champion(const std::string& id, std::int64_t as_of, const std::string& bytes);
   // The latest champion file at or before `as_of` (unset: the latest), and its generation.
@@ -70,5 +74,12 @@ class JobStore {
 
 // The id of job number n: "job-000042".
 std::string job_id(std::int64_t n);
+
+// Orders ids by job number (job-999999 before job-1000000), i.e. by submission.
+struct IdOrder {
+  bool operator()(const std::string& a, const std::string& b) const {
+    return a.size() != b.size() ? a.size() < b.size() : a < b;
+  }
+};
 
 }  // namespace evo::store

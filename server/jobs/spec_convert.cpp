@@ -14,7 +14,8 @@ Status check_labels(const v1::JobSpec& wire) {
     const bool key_ok = !key.empty() && key.size() <= kMaxLabelKeyBytes &&
                         key.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789._-/") == std::string::npos;
     if (!key_ok) {
-      return invalid_argument("labels key \"" + key + "\" is not valid: must be 1-" +
+      const std::string shown = key.size() <= kMaxLabelKeyBytes ? key : key.substr(0, kMaxLabelKeyBytes) + "...";
+      return invalid_argument("labels key \"" + shown + "\" is not valid: must be 1-" +
                               std::to_string(kMaxLabelKeyBytes) + " bytes of a-z 0-9 . _ - /");
     }
     if (value.size() > kMaxLabelValueBytes) {

@@ -411,6 +411,15 @@ TEST_F(Evod, CancelStopsAJobForGoodAndKeepsItsChampion) {
   ASSERT_TRUE(d.status.ok()) << d.status.error_message();
   EXPECT_EQ(d.header.as_of_generation(), ended.generation());
 
+  // a cancel that arrives while a pause is under way still ends the job for good
+  const v1::Job third = submit(evod, long_spec());
+  wait_for(evod, third.id(), [](const v1::Job& j) { return j.generation() >= 2; });
+  request.set_id(third.id());
+  v1::Job answer;
+  ASSERT_TRUE(evod.stub().PauseJob(context_for(10).get(), request, &answer).ok());
+  ASSERT_TRUE(evod.stub().CancelJob(context_for(10).get(), request, &answer).ok());
+  EXPECT_EQ(wait_for(evod, third.id(), [](const v1::Job& j) { return is_final(j); }).state(), v1::JOB_STATE_CANCELLED);
+
   v1::ListJobsRequest list;
   list.add_states(v1::JOB_STATE_CANCELLED);
   (*list.mutable_labels())["suite"] = "evod-test";
@@ -423,6 +432,11 @@ TEST_F(Evod, CancelStopsAJobForGoodAndKeepsItsChampion) {
   ASSERT_TRUE(evod.stub().ListJobs(context_for(10).get(), list, &page).ok());
   ASSERT_EQ(page.jobs_size(), 1);
   EXPECT_EQ(page.jobs(0).id(), second.id());
+  list.set_page_token(page.next_page_token());
+  list.set_page_size(10);
+  ASSERT_TRUE(evod.stub().ListJobs(context_for(10).get(), list, &page).ok());
+  ASSERT_EQ(page.jobs_size(), 1);
+  EXPECT_EQ(page.jobs(0).id(), third.id());
   EXPECT_TRUE(page.next_page_token().empty());
 }
 
@@ -648,7 +662,12 @@ TEST_F(Evod, RefusesEveryInvalidFieldNamingItAndWritesNothing) {
   ASSERT_TRUE(evod.stub().ListJobs(context_for(10).get(), {}, &page).ok());
   EXPECT_EQ(page.jobs_size(), 0);
 
-  // unknown ids are NOT_FOUND everywhere
+  // an id that cannot be one is a bad argument; unknown ids are NOT_FOUND everywhere
+  v1::JobRequest empty;
+  v1::Job none;
+  const grpc::Status no_id = evod.stub().GetJob(context_for(10).get(), empty, &none);
+  EXPECT_EQ(no_id.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(no_id.error_message().find("id has 0 bytes"), std::string::npos) << no_id.error_message();
   v1::JobRequest unknown;
   unknown.set_id("job-424242");
   v1::Job job;
