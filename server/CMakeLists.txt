@@ -15,10 +15,6 @@ add_library(evo_progress STATIC progress.cpp)
 target_include_directories(evo_progress PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(evo_progress PUBLIC evo_common)
 
-# evo-run: runs one job in-process with the ES engine (no service), printing its progress.
-add_executable(evo-run evo_run.cpp)
-target_link_libraries(evo-run PRIVATE evo_kernels evo_sim evo_progress CLI11::CLI11 spdlog::spdlog)
-
 # evo_server: the job manager, its store and runs, and the gRPC service (evod and the service tests)
 find_package(gRPC CONFIG REQUIRED)
 add_library(evo_server STATIC
@@ -33,3 +29,7 @@ target_link_libraries(evo_server PUBLIC evo_proto evo_sim evo_kernels evo_common
 # evod: the server
 add_executable(evod evod.cpp)
 target_link_libraries(evod PRIVATE evo_server gRPC::grpc++_reflection CLI11::CLI11)
+
+# evo-run: runs one job in-process with the same generation loop as evod (no service), printing its progress
+add_executable(evo-run evo_run.cpp)
+target_link_libraries(evo-run PRIVATE evo_server evo_progress CLI11::CLI11 spdlog::spdlog)

@@ -6,16 +6,16 @@
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
-#include <chrono>
 #include <cstdio>
+#include <limits>
 #include <map>
 #include <string>
 
 #include "es/engine.hpp"
-#include "evo/champion.hpp"
+#include "evo/atomic_file.hpp"
 #include "evo/job_spec.hpp"
+#include "jobs/job_runner.hpp"
 #include "progress.hpp"
-#include "sim/walk_task.hpp"
 
 namespace {
 
@@ -23,6 +23,78 @@ int fail(const evo::Status& s) {
   std::fprintf(stderr, "evo-run: %s: %s\n", evo::status_code_name(s.code()), s.message().c_str());
   return s.code() == evo::StatusCode::kInvalidArgument ? 2 : 1;
 }
+
+// Shows a run's progress and writes its champion at the end.
+class RunPrinter final : public evo::jobs::RunHooks {
+ public:
+  RunPrinter(const evo::JobModel& m, std::string champion_path, int every)
+      : m_(m), champion_path_(std::move(champion_path)), progress_(stdout, every) {}
+
+  void started(const std::string& backend, const std::string& device, std::uint64_t) override {
+    const std::string task = evo::is_robot_task(m_.kind) ? m_.spec.task + " (" + m_.robot->name + ", " +
+                                                               std::to_string(m_.controller.hidden) + " hidden neurons)"
+                                                         : std::string(evo::analytic_function_name(m_.task));
+    std::printf("evo-run: %s, %d genes, mu=%d lambda=%d, %lld generations, seed %llu, backend %s (%s)\n", task.c_str(),
+                m_.length, m_.mu, m_.lambda, static_cast<long long>(m_.generations),
+                static_cast<unsigned long long>(m_.seed), backend.c_str(), device.c_str());
+  }
+
+  evo::Status generation_done(const evo::v1::GenerationReport& r) override {
+    last_ = progress_of(r);
+    if (r.generation() > 0) progress_.update(last_);
+    episodes_ += r.episodes();
+    falls_ += r.falls();
+    blow_ups_ += r.blow_ups();
+    steps_ += r.physics_steps();
+    return evo::Status::ok();
+  }
+
+  evo::Status checkpoint(const evo::es::Snapshot& snapshot, const std::string& champion_file, bool final) override {
+    if (!final || champion_path_.empty()) return evo::Status::ok();
+    if (champion_file.empty()) {
+      return evo::Status{evo::StatusCode::kFailedPrecondition,
+                         "no individual had a finite fitness; no champion written"};
+    }
+    EVO_RETURN_IF_ERROR(evo::write_file_atomically(champion_path_, champion_file));
+    champion_line_ = "champion: fitness " + number(snapshot.champion.fitness) + " from generation " +
+                     std::to_string(snapshot.champion.generation) + " written to " + champion_path_;
+    return evo::Status::ok();
+  }
+
+  evo::jobs::StopRequest stop_requested() override { return evo::jobs::StopRequest::kNone; }
+
+  // The closing lines; the exit code.
+  int finish(const std::string& budget) {
+    progress_.finish(last_);
+    std::printf("stopped by the budget's %s\n", budget.c_str());
+    if (evo::is_robot_task(m_.kind)) {
+      std::printf("episodes: %lld, %lld fell, %lld blew up (fitness NaN), %lld physics steps\n",
+                  static_cast<long long>(episodes_), static_cast<long long>(falls_), static_cast<long long>(blow_ups_),
+                  static_cast<long long>(steps_));
+    }
+    if (!champion_line_.empty()) std::printf("%s\n", champion_line_.c_str());
+    return 0;
+  }
+
+ private:
+  // the rate is the run's own: generations over the running time of the reports
+  evo::Progress progress_of(const evo::v1::GenerationReport& r) const {
+    const double rate = r.elapsed_seconds() > 0.0 ? static_cast<double>(r.generation()) / r.elapsed_seconds() : 0.0;
+    return {r.generation(), m_.generations, static_cast<double>(r.best_ever()), r.mean(), r.std(), rate};
+  }
+  static std::string number(float v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.9g", static_cast<double>(v));
+    return buf;
+  }
+
+  const evo::JobModel& m_;
+  std::string champion_path_;
+  evo::ProgressLine progress_;
+  evo::Progress last_{};
+  std::int64_t episodes_ = 0, falls_ = 0, blow_ups_ = 0, steps_ = 0;
+  std::string champion_line_;
+};
 
 }  // namespace
 
@@ -47,6 +119,7 @@ int main(int argc, char** argv) {
   app.add_option("--offspring", spec.es.offspring, "lambda: offspring per generation (0: mu)")->capture_default_str();
   app.add_option("--generations", spec.generations, "budget in generations")->capture_default_str();
   app.add_option("--target-fitness", spec.target_fitness, "stop once the best fitness reaches this");
+  app.add_option("--max-seconds", spec.max_seconds, "stop after this much running time, s");
   app.add_option("--seed", spec.seed, "job seed: same seed, same result")->capture_default_str();
   app.add_option("--crossover-rate", spec.es.crossover_rate, "probability a pair recombines")->capture_default_str();
   app.add_option("--mutation-rate", spec.es.mutation_rate, "probability a gene mutates")->capture_default_str();
@@ -73,60 +146,12 @@ int main(int argc, char** argv) {
 
   auto model = evo::compile_job(spec);
   if (!model) return fail(model.status());
-  // the walk task's physics runs on a worker pool that the engine calls for each evaluation
-  std::unique_ptr<evo::sim::WalkEvaluator> walk;
-  if (evo::is_robot_task(model->kind)) {
-    auto created = evo::sim::WalkEvaluator::create(*model, spec.threads);
-    if (!created) return fail(created.status());
-    walk = std::move(*created);
-  }
-  auto engine = evo::es::make_engine(*model, {}, walk.get());
-  if (!engine) return fail(engine.status());
-  evo::es::Engine& e = **engine;
-  const std::string task =
-      walk ? "walk (" + model->robot->name + ", " + std::to_string(model->controller.hidden) + " hidden neurons)"
-           : std::string(evo::analytic_function_name(model->task));
-  std::printf("evo-run: %s, %d genes, mu=%d lambda=%d, %lld generations, seed %llu, backend %s (%s)\n", task.c_str(),
-              model->length, model->mu, model->lambda, static_cast<long long>(model->generations),
-              static_cast<unsigned long long>(model->seed), e.backend(), e.device().c_str());
-
-  // the rate counts from before generation 0, whose evaluation is part of the run
-  evo::ProgressLine progress(stdout, every);
-  const auto start = std::chrono::steady_clock::now();
-  const auto numbers = [&](const evo::es::GenerationStats& s) {
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    const double rate = seconds > 0.0 ? static_cast<double>(s.generation) / seconds : 0.0;
-    return evo::Progress{s.generation, model->generations, static_cast<double>(s.best_ever), s.mean, s.std, rate};
-  };
-  auto stats = e.start();
-  if (!stats) return fail(stats.status());
-  while (stats->generation < model->generations &&
-         !(model->target_fitness && stats->best_ever >= *model->target_fitness)) {
-    stats = e.step();
-    if (!stats) return fail(stats.status());
-    progress.update(numbers(*stats));
-  }
-  progress.finish(numbers(*stats));
-  if (walk) {
-    const auto& t = walk->totals();
-    std::printf("episodes: %lld, %lld fell, %lld blew up (fitness NaN), %lld physics steps\n",
-                static_cast<long long>(t.episodes), static_cast<long long>(t.falls), static_cast<long long>(t.blow_ups),
-                static_cast<long long>(t.steps));
-  }
-
-  if (!champion_path.empty()) {
-    auto snap = e.snapshot();
-    if (!snap) return fail(snap.status());
-    if (snap->champion.slot < 0) {
-      std::fprintf(stderr, "evo-run: no individual had a finite fitness; no champion written\n");
-      return 1;
-    }
-    const evo::ChampionRecord record{
-        spec, e.backend(), snap->champion.generation, snap->champion.fitness, snap->champion_genes, /*job_id=*/""};
-    if (auto s = evo::write_champion(champion_path, record); !s.is_ok()) return fail(s);
-    std::printf("champion: fitness %.9g from generation %lld written to %s\n",
-                static_cast<double>(snap->champion.fitness), static_cast<long long>(snap->champion.generation),
-                champion_path.c_str());
-  }
-  return 0;
+  evo::jobs::RunSetup setup;
+  setup.model = *model;
+  setup.threads = spec.threads;
+  setup.checkpoint_every = std::numeric_limits<int>::max();  // in-process: nothing to resume from
+  RunPrinter printer(*model, champion_path, every);
+  const auto result = evo::jobs::run_job(setup, printer);
+  if (!result) return fail(result.status());
+  return printer.finish(result->budget);
 }
