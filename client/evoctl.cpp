@@ -85,7 +85,7 @@ int watch(Client& client, const std::string& id, std::int64_t from, int every, b
       state = event.job().state();
     } else if (event.has_report()) {
       last_report = event.report();
-      if (!json) progress.update(evo::client::progress_of(event.report(), last_job.generations_budget()));
+      if (!json) progress.update(evo::progress_of(event.report(), last_job.generations_budget()));
     }
   };
   callbacks.on_reconnect = [&](const grpc::Status& s, int attempt) {
@@ -101,7 +101,7 @@ int watch(Client& client, const std::string& id, std::int64_t from, int every, b
   if (!s.ok()) return fail(s, client);
 
   if (!json) {
-    if (last_report) progress.finish(evo::client::progress_of(*last_report, last_job.generations_budget()));
+    if (last_report) progress.finish(evo::progress_of(*last_report, last_job.generations_budget()));
     std::string summary = evo::client::state_change_text(last_job, std::nullopt);
     if (!std::isnan(last_job.best_fitness()))
       summary += "; best " + evo::client::format_fitness(last_job.best_fitness()) + " (bred in generation " +

@@ -285,11 +285,6 @@ std::string history_csv_row(const v1::GenerationReport& report) {
   return line;
 }
 
-Progress progress_of(const v1::GenerationReport& r, std::int64_t budget) {
-  const double rate = r.elapsed_seconds() > 0.0 ? static_cast<double>(r.generation()) / r.elapsed_seconds() : 0.0;
-  return Progress{r.generation(), budget, static_cast<double>(r.best_ever()), r.mean(), r.std(), rate};
-}
-
 std::string state_change_text(const v1::Job& job, std::optional<v1::JobState> previous) {
   if (previous && *previous == job.state()) return "";
   std::string word = state_name(job.state());

@@ -40,7 +40,7 @@ class RunPrinter final : public evo::jobs::RunHooks {
   }
 
   evo::Status generation_done(const evo::v1::GenerationReport& r) override {
-    last_ = progress_of(r);
+    last_ = evo::progress_of(r, m_.generations);
     if (r.generation() > 0) progress_.update(last_);
     episodes_ += r.episodes();
     falls_ += r.falls();
@@ -77,11 +77,6 @@ class RunPrinter final : public evo::jobs::RunHooks {
   }
 
  private:
-  // the rate is the run's own: generations over the running time of the reports
-  evo::Progress progress_of(const evo::v1::GenerationReport& r) const {
-    const double rate = r.elapsed_seconds() > 0.0 ? static_cast<double>(r.generation()) / r.elapsed_seconds() : 0.0;
-    return {r.generation(), m_.generations, static_cast<double>(r.best_ever()), r.mean(), r.std(), rate};
-  }
   static std::string number(float v) {
     char buf[32];
     std::snprintf(buf, sizeof buf, "%.9g", static_cast<double>(v));

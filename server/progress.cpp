@@ -7,6 +7,12 @@
 
 namespace evo {
 
+Progress progress_of(const v1::GenerationReport& r, std::int64_t budget) {
+  const double rate = r.elapsed_seconds() > 0.0 ? static_cast<double>(r.generation()) / r.elapsed_seconds() : 0.0;
+  return {r.generation(), budget, static_cast<double>(r.best_ever()), static_cast<double>(r.max()), r.mean(),
+          r.std(),        rate};
+}
+
 ProgressLine::ProgressLine(std::FILE* out, int every)
     : out_(out), every_(std::max(1, every)), terminal_(isatty(fileno(out)) != 0) {}
 
@@ -28,9 +34,9 @@ std::string ProgressLine::format(const Progress& p) {
   }
   char line[256];
   std::snprintf(line, sizeof line,
-                "gen %6lld/%lld [%s] %3.0f%%  best %-12.6g mean %-12.6g std %-10.4g %7.1f gen/s  ETA %s",
+                "gen %6lld/%lld [%s] %3.0f%%  best %-12.6g now %-12.6g mean %-12.6g std %-10.4g %7.1f gen/s  ETA %s",
                 static_cast<long long>(p.generation), static_cast<long long>(p.budget), bar.c_str(), 100.0 * done,
-                p.best, p.mean, p.std, rate, eta.c_str());
+                p.best, p.current, p.mean, p.std, rate, eta.c_str());
   return line;
 }
 

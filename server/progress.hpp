@@ -10,6 +10,8 @@
 #include <optional>
 #include <string>
 
+#include "evo/v1/evo.pb.h"
+
 namespace evo {
 
 // The numbers of one progress line.
@@ -17,10 +19,15 @@ struct Progress {
   std::int64_t generation;        // last finished generation
   std::int64_t budget;            // generations the budget allows
   double best;                    // best fitness ever (NaN before any finite one)
+  double current;                 // best finite fitness of this generation's parents
   double mean;                    // mean finite parent fitness
   double std;                     // its population standard deviation
   double generations_per_second;  // <= 0: unknown (no ETA shown)
 };
+
+// The progress after a served generation; the rate is the job's own (generations over its
+// running time), so a display that attaches mid-run shows the real rate.
+Progress progress_of(const v1::GenerationReport& report, std::int64_t budget);
 
 // Prints progress lines to a stream: redrawn in place on a terminal, one line per
 // `every` generations otherwise (logs, CI).

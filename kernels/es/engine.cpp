@@ -296,33 +296,40 @@ Expected<std::unique_ptr<Engine>> make_cpu_engine(const JobModel& m, HostEvaluat
   return std::unique_ptr<Engine>(new CpuEngine(m, c, evaluator));
 }
 
+Expected<Backend> resolve_backend(const JobModel& m, bool have_device) {
+  const auto refuse = [](std::string message) { return Status{StatusCode::kFailedPrecondition, std::move(message)}; };
+  if (is_robot_task(m.kind)) {
+    if (m.spec.walk.placement == Placement::kGpu) {
+      return refuse(
+          "walk.placement = \"gpu\" is not available in this version (the batched GPU controller loop is still to "
+          "come): use placement \"cpu\" or \"auto\"; results are the same");
+    }
+    if (m.backend == Backend::kCuda) {
+      return refuse("backend = \"cuda\" is not available for task = \"" + m.spec.task +
+                    "\" in this version (the batched GPU controller loop is still to come): use backend \"cpu\" "
+                    "or \"auto\"");
+    }
+    return Backend::kCpu;
+  }
+  if (m.backend == Backend::kCuda && !have_device) {
+    return refuse("backend = \"cuda\", but this machine has no usable CUDA device (backends of this build: " +
+                  compiled_backends() + "): use backend \"cpu\" or \"auto\"");
+  }
+  if (m.backend == Backend::kAuto) return have_device ? Backend::kCuda : Backend::kCpu;
+  return m.backend;
+}
+
 Expected<std::unique_ptr<Engine>> make_engine(const JobModel& m, const LaunchShape& shape, HostEvaluator* evaluator) {
+  auto backend = resolve_backend(m, cuda_device_available());
+  if (!backend) return backend.status();
   if (is_robot_task(m.kind)) {
     if (evaluator == nullptr) {
       return Status{StatusCode::kFailedPrecondition,
                     "the " + m.spec.task + " task needs a physics evaluator (server/sim)"};
     }
-    if (m.spec.walk.placement == Placement::kGpu) {
-      return unavailable(
-          "walk.placement = gpu is not available in this version: the batched GPU controller loop is still to come; "
-          "use placement cpu or auto (results are the same)");
-    }
-    if (m.backend == Backend::kCuda) {
-      return unavailable("backend = cuda is not available for task = " + m.spec.task +
-                         " in this version: its batched GPU controller loop is "
-                         "still to come; use backend = cpu or auto");
-    }
     return make_cpu_engine(m, evaluator);
   }
-  switch (m.backend) {
-    case Backend::kCpu:
-      return make_cpu_engine(m, nullptr);
-    case Backend::kCuda:
-      return make_cuda_engine(m, shape);
-    case Backend::kAuto:
-      return cuda_device_available() ? make_cuda_engine(m, shape) : make_cpu_engine(m, nullptr);
-  }
-  return invalid_argument("backend is not one of auto, cpu, cuda");
+  return *backend == Backend::kCuda ? make_cuda_engine(m, shape) : make_cpu_engine(m, nullptr);
 }
 
 }  // namespace evo::es

@@ -89,6 +89,10 @@ class Engine {
   virtual Status restore(const Snapshot& s) = 0;
 };
 
+// The backend a compiled job runs on, given whether a CUDA device is usable (auto: CUDA when
+// one is; robot tasks: the CPU), or why it cannot run here at all (FAILED_PRECONDITION).
+Expected<Backend> resolve_backend(const JobModel& m, bool have_device);
+
 // The engine for a compiled job on the backend it asks for (auto: CUDA when usable;
 // the walk task runs on the CPU backend, with `evaluator`, which must outlive the engine).
 // Refuses, naming the bytes needed and free, a job whose state does not fit.

@@ -57,29 +57,6 @@ Status not_found(const std::string& id) { return {StatusCode::kNotFound, "no job
 
 Status failed_precondition(const std::string& message) { return {StatusCode::kFailedPrecondition, message}; }
 
-// The backend a compiled job will run on here, or why it cannot run on this server at all.
-Expected<Backend> resolve_backend(const JobModel& m, bool have_device) {
-  if (is_robot_task(m.kind)) {
-    if (m.spec.walk.placement == Placement::kGpu) {
-      return failed_precondition(
-          "walk.placement = \"gpu\" is not available in this version (the batched GPU controller loop is still to "
-          "come): use placement \"cpu\" or \"auto\"; results are the same");
-    }
-    if (m.backend == Backend::kCuda) {
-      return failed_precondition("backend = \"cuda\" is not available for task = \"" + m.spec.task +
-                                 "\" in this version (the batched GPU controller "
-                                 "loop is still to come): use backend \"cpu\" or \"auto\"");
-    }
-    return Backend::kCpu;
-  }
-  if (m.backend == Backend::kCuda && !have_device) {
-    return failed_precondition("backend = \"cuda\", but this server has no usable CUDA device (backends: " +
-                               es::compiled_backends() + "): use backend \"cpu\" or \"auto\"");
-  }
-  if (m.backend == Backend::kAuto) return have_device ? Backend::kCuda : Backend::kCpu;
-  return m.backend;
-}
-
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
@@ -213,7 +190,7 @@ Expected<std::unique_ptr<JobManager>> JobManager::open(const ManagerConfig& conf
       auto spec = job_spec_from_proto(job.spec());
       auto model = spec ? compile_job(*spec) : Expected<JobModel>(spec.status());
       if (model) {
-        auto backend = resolve_backend(*model, gpu::cuda_device_info().has_value());
+        auto backend = es::resolve_backend(*model, gpu::cuda_device_info().has_value());
         if (backend)
           model->backend = *backend;
         else
@@ -290,7 +267,7 @@ Expected<v1::Job> JobManager::submit(const v1::JobSpec& wire) {
 
   // refuse what can never run here; what only has to wait is queued
   const std::optional<gpu::DeviceInfo> device = gpu::cuda_device_info();
-  auto backend = resolve_backend(*model, device.has_value());
+  auto backend = es::resolve_backend(*model, device.has_value());
   if (!backend) return backend.status();
   const std::uint64_t bytes = es::state_bytes(es::es_constants(*model));
   if (*backend == Backend::kCpu && bytes > es::cpu_state_limit_bytes()) {

@@ -397,19 +397,20 @@ TEST(History, TableRowsLineUpWithTheHeader) {
 // --- progress ---
 
 TEST(Progress, HalfTheBudgetShowsFiftyPercentAndItsEta) {
-  const std::string line = ProgressLine::format({10, 20, 1.5, 0.25, 0.125, 2.0});
+  const std::string line = ProgressLine::format({10, 20, 1.5, 1.25, 0.25, 0.125, 2.0});
   EXPECT_NE(line.find("gen     10/20"), std::string::npos) << line;
   EXPECT_NE(line.find("[############------------]"), std::string::npos) << line;
   EXPECT_NE(line.find(" 50%"), std::string::npos) << line;
   EXPECT_NE(line.find("best 1.5 "), std::string::npos) << line;
+  EXPECT_NE(line.find("now 1.25 "), std::string::npos) << line;
   EXPECT_NE(line.find("mean 0.25 "), std::string::npos) << line;
   EXPECT_NE(line.find("std 0.125 "), std::string::npos) << line;
   EXPECT_NE(line.find("2.0 gen/s"), std::string::npos) << line;
   EXPECT_NE(line.find("ETA 0:05"), std::string::npos) << line;  // 10 generations left at 2 per second
   // no rate yet: no ETA
-  EXPECT_NE(ProgressLine::format({0, 20, NAN, NAN, NAN, 0.0}).find("ETA --:--"), std::string::npos);
+  EXPECT_NE(ProgressLine::format({0, 20, NAN, NAN, NAN, NAN, 0.0}).find("ETA --:--"), std::string::npos);
   // past the budget (a job stopped by time or target) stays at 100%
-  EXPECT_NE(ProgressLine::format({30, 20, 1, 1, 0, 1.0}).find("100%"), std::string::npos);
+  EXPECT_NE(ProgressLine::format({30, 20, 1, 1, 1, 0, 1.0}).find("100%"), std::string::npos);
 }
 
 TEST(Progress, TheRateOfAReportIsTheJobsOwn) {
@@ -417,6 +418,7 @@ TEST(Progress, TheRateOfAReportIsTheJobsOwn) {
   r.set_generation(40);
   r.set_elapsed_seconds(8.0);  // a watch that attaches now still sees 5 generations per second
   r.set_best_ever(3.0f);
+  r.set_max(2.0f);
   r.set_mean(1.0);
   r.set_std(0.5);
   const Progress p = progress_of(r, 100);
@@ -424,6 +426,7 @@ TEST(Progress, TheRateOfAReportIsTheJobsOwn) {
   EXPECT_EQ(p.budget, 100);
   EXPECT_DOUBLE_EQ(p.generations_per_second, 5.0);
   EXPECT_EQ(p.best, 3.0);
+  EXPECT_EQ(p.current, 2.0);
   EXPECT_NE(ProgressLine::format(p).find("ETA 0:12"), std::string::npos);  // 60 left at 5/s
 }
 
@@ -432,10 +435,10 @@ TEST(Progress, OffATerminalOneLineEveryNGenerationsAndTheLast) {
   ASSERT_NE(out, nullptr);
   {
     ProgressLine line(out, 10);
-    for (std::int64_t g = 1; g <= 25; ++g) line.update({g, 25, 1.0, 0.5, 0.1, 5.0});
+    for (std::int64_t g = 1; g <= 25; ++g) line.update({g, 25, 1.0, 1.0, 0.5, 0.1, 5.0});
     line.note("job-000001 paused");
-    line.finish({25, 25, 1.0, 0.5, 0.1, 5.0});
-    line.finish({25, 25, 1.0, 0.5, 0.1, 5.0});  // once only
+    line.finish({25, 25, 1.0, 1.0, 0.5, 0.1, 5.0});
+    line.finish({25, 25, 1.0, 1.0, 0.5, 0.1, 5.0});  // once only
   }
   std::rewind(out);
   std::string text;

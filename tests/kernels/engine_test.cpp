@@ -129,8 +129,8 @@ TEST(Engine, CudaBackendIsRefusedClearlyWithoutACudaDevice) {
   spec.backend = Backend::kCuda;
   auto e = make_engine(*compile_job(spec));
   ASSERT_FALSE(e);
-  EXPECT_EQ(e.status().code(), StatusCode::kUnavailable);
-  EXPECT_NE(e.status().message().find("backend = cuda"), std::string::npos) << e.status().message();
+  EXPECT_EQ(e.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(e.status().message().find("backend = \"cuda\""), std::string::npos) << e.status().message();
 }
 
 }  // namespace

@@ -70,7 +70,8 @@ TEST(WalkTask, TheCudaBackendIsRefusedClearly) {
   ASSERT_TRUE(walk);
   const auto engine = es::make_engine(*model, {}, walk->get());
   ASSERT_FALSE(engine);
-  EXPECT_NE(engine.status().message().find("task = walk"), std::string::npos) << engine.status().message();
+  EXPECT_EQ(engine.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(engine.status().message().find("task = \"walk\""), std::string::npos) << engine.status().message();
 }
 
 }  // namespace
