@@ -55,6 +55,10 @@ int main(int argc, char** argv) {
   app.add_option("--checkpoint-every", config.checkpoint_every, "generations between checkpoints")
       ->check(CLI::Range(1, 1 << 30))
       ->capture_default_str();
+  app.add_option("--checkpoint-seconds", config.checkpoint_seconds,
+                 "and at least this much running time between them, s (0: every --checkpoint-every generations)")
+      ->check(CLI::Range(0.0, 1e9))
+      ->capture_default_str();
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}))
       ->capture_default_str();

@@ -379,6 +379,7 @@ void JobManager::run(std::shared_ptr<Entry> entry) {
     setup.model = entry->model;
     setup.threads = entry->model.threads > 0 ? entry->model.threads : config_.worker_threads;
     setup.checkpoint_every = config_.checkpoint_every;
+    setup.checkpoint_seconds = config_.checkpoint_seconds;
     setup.running_seconds = entry->job.running_seconds();
   }
   // the checkpoint is read here, outside the lock: it can be as large as the population

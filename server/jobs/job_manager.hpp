@@ -27,10 +27,11 @@ namespace evo::jobs {
 
 // How evod runs jobs.
 struct ManagerConfig {
-  std::string state_dir;      // job records, history, checkpoints, champions
-  int max_running_jobs = 2;   // jobs that run at once; the rest wait in the queue
-  int worker_threads = 0;     // CPU threads a job gets unless its spec says otherwise; 0: one per core
-  int checkpoint_every = 10;  // generations between checkpoints
+  std::string state_dir;            // job records, history, checkpoints, champions
+  int max_running_jobs = 2;         // jobs that run at once; the rest wait in the queue
+  int worker_threads = 0;           // CPU threads a job gets unless its spec says otherwise; 0: one per core
+  int checkpoint_every = 10;        // generations between checkpoints...
+  double checkpoint_seconds = 5.0;  // ...and at least this much running time, s
 };
 
 // A champion file ready to send.

@@ -108,6 +108,7 @@ Expected<RunResult> run_job(const RunSetup& setup, RunHooks& hooks) {
   }
 
   std::int64_t checkpointed = stats.generation;
+  double checkpointed_at = reported_seconds;
   while (true) {
     if (const char* limit = budget_reached(m, stats, reported_seconds)) {
       EVO_RETURN_IF_ERROR(checkpoint(true));
@@ -135,9 +136,11 @@ Expected<RunResult> run_job(const RunSetup& setup, RunHooks& hooks) {
     report.set_evaluation_seconds(std::chrono::duration<double>(t2 - t1).count());
     add_physics(report, before);
     EVO_RETURN_IF_ERROR(report_done(report));
-    if (stats.generation % setup.checkpoint_every == 0) {
+    if (stats.generation % setup.checkpoint_every == 0 &&
+        reported_seconds - checkpointed_at >= setup.checkpoint_seconds) {
       EVO_RETURN_IF_ERROR(checkpoint(false));
       checkpointed = stats.generation;
+      checkpointed_at = reported_seconds;
     }
   }
 }

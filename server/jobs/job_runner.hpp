@@ -22,7 +22,8 @@ struct RunSetup {
   std::string id;                      // job id, for champion provenance and logs
   JobModel model;                      // the compiled spec
   int threads = 0;                     // CPU threads of the job (0: one per core)
-  int checkpoint_every = 10;           // generations between checkpoints
+  int checkpoint_every = 10;           // generations between checkpoints...
+  double checkpoint_seconds = 0.0;     // ...and at least this much running time, s (fast jobs checkpoint less)
   std::optional<es::Snapshot> resume;  // restore this state instead of starting afresh
   double running_seconds = 0.0;        // running time before this run, s
 };

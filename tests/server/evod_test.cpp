@@ -206,7 +206,7 @@ class Evod : public ::testing::Test {
 };
 
 TEST_F(Evod, ServesAJobWhoseHistoryAndChampionAreTheInProcessRunsBitForBit) {
-  EvodProcess evod(state(), {"--checkpoint-every", "4"});
+  EvodProcess evod(state(), {"--checkpoint-every", "4", "--checkpoint-seconds", "0"});
   ASSERT_TRUE(evod.start());
   const v1::JobSpec spec = analytic_spec("sphere", 13, 17, 25, 5);
   const v1::Job job = submit(evod, spec);
@@ -309,7 +309,7 @@ TEST_F(Evod, StoppedAndKilledServerResumesTheJobToTheSameEnd) {
   std::int64_t stopped_at = 0;
   std::int64_t killed_at = 0;
   {
-    EvodProcess evod(state(), {"--checkpoint-every", "7", "--worker-threads", "1"});
+    EvodProcess evod(state(), {"--checkpoint-every", "7", "--checkpoint-seconds", "0", "--worker-threads", "1"});
     ASSERT_TRUE(evod.start());
     id = submit(evod, spec).id();
     wait_for(evod, id, [](const v1::Job& j) { return j.generation() >= 5; });
@@ -327,7 +327,7 @@ TEST_F(Evod, StoppedAndKilledServerResumesTheJobToTheSameEnd) {
     EXPECT_GE(stopped_at, 5);
   }
   {
-    EvodProcess evod(state(), {"--checkpoint-every", "7", "--worker-threads", "1"});
+    EvodProcess evod(state(), {"--checkpoint-every", "7", "--checkpoint-seconds", "0", "--worker-threads", "1"});
     ASSERT_TRUE(evod.start());
     const v1::Job running = wait_for(evod, id, [&](const v1::Job& j) { return j.generation() >= stopped_at + 20; });
     ASSERT_FALSE(is_final(running)) << "the job ended before it could be killed: make it longer";
@@ -341,7 +341,7 @@ TEST_F(Evod, StoppedAndKilledServerResumesTheJobToTheSameEnd) {
     EXPECT_GT(stored.checkpoint_generation(), stopped_at);  // it checkpointed after the restart
     EXPECT_LE(stored.checkpoint_generation(), killed_at);
   }
-  EvodProcess evod(state(), {"--checkpoint-every", "7", "--worker-threads", "1"});
+  EvodProcess evod(state(), {"--checkpoint-every", "7", "--checkpoint-seconds", "0", "--worker-threads", "1"});
   ASSERT_TRUE(evod.start());
   const Watched all = watch(evod, id, 0);
   ASSERT_TRUE(all.status.ok()) << all.status.error_message();
@@ -360,7 +360,7 @@ TEST_F(Evod, CudaJobKilledMidRunEndsAsTheCpuReference) {
   spec.set_backend("cuda");
   std::string id;
   {
-    EvodProcess evod(state(), {"--checkpoint-every", "500"});
+    EvodProcess evod(state(), {"--checkpoint-every", "500", "--checkpoint-seconds", "0"});
     ASSERT_TRUE(evod.start());
     id = submit(evod, spec).id();
     const v1::Job running = wait_for(evod, id, [](const v1::Job& j) { return j.generation() >= 1200; });
@@ -373,7 +373,7 @@ TEST_F(Evod, CudaJobKilledMidRunEndsAsTheCpuReference) {
     ASSERT_FALSE(is_final(running)) << "the job ended before it could be killed: make it longer";
     evod.kill_now();
   }
-  EvodProcess evod(state(), {"--checkpoint-every", "500"});
+  EvodProcess evod(state(), {"--checkpoint-every", "500", "--checkpoint-seconds", "0"});
   ASSERT_TRUE(evod.start());
   const Watched all = watch(evod, id, 0);
   ASSERT_TRUE(all.status.ok()) << all.status.error_message();
