@@ -2,11 +2,14 @@
 // its log in STATE_DIR.log, stopped by a signal or killed outright.
 #pragma once
 
+#include <arpa/inet.h>
 #include <fcntl.h>
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -46,8 +49,9 @@ inline std::string evod_path() {
 
 class EvodProcess {
  public:
-  EvodProcess(std::string state_dir, std::vector<std::string> flags)
-      : state_dir_(std::move(state_dir)), flags_(std::move(flags)) {}
+  // `listen`: the address to serve on; port 0 picks a free one
+  EvodProcess(std::string state_dir, std::vector<std::string> flags, std::string listen = "127.0.0.1:0")
+      : state_dir_(std::move(state_dir)), flags_(std::move(flags)), listen_(std::move(listen)) {}
   ~EvodProcess() {
     if (pid_ > 0) kill_now();
   }
@@ -62,7 +66,7 @@ class EvodProcess {
       const int log = ::open((state_dir_ + ".log").c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
       dup2(log, STDERR_FILENO);
       close(out[0]);
-      std::vector<std::string> args = {evod_path(), "--listen", "127.0.0.1:0", "--state-dir", state_dir_};
+      std::vector<std::string> args = {evod_path(), "--listen", listen_, "--state-dir", state_dir_};
       args.insert(args.end(), flags_.begin(), flags_.end());
       std::vector<char*> argv;
       for (auto& a : args) argv.push_back(a.data());
@@ -110,11 +114,25 @@ class EvodProcess {
  private:
   std::string state_dir_;
   std::vector<std::string> flags_;
+  std::string listen_;
   pid_t pid_ = -1;
   std::string address_;
   std::shared_ptr<grpc::Channel> channel_;
   std::unique_ptr<v1::Evo::Stub> stub_;
 };
+
+// A loopback port that was free a moment ago (for a server that must come back on the same one).
+inline int free_port() {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t n = sizeof a;
+  const bool ok = bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0 &&
+                  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &n) == 0;
+  close(fd);
+  return ok ? ntohs(a.sin_port) : 0;
+}
 
 // A client context that gives up after `seconds`.
 inline std::unique_ptr<grpc::ClientContext> context_for(int seconds) {

@@ -4,12 +4,15 @@
 // or killed on the way.
 #include <gtest/gtest.h>
 
+#include <google/protobuf/util/json_util.h>
 #include <grpcpp/generic/generic_stub.h>
 
 #include <cmath>
 #include <condition_variable>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <mutex>
 #include <thread>
 
@@ -353,6 +356,49 @@ TEST_F(Evod, StoppedAndKilledServerResumesTheJobToTheSameEnd) {
 
 // On a GPU machine: a CUDA job killed mid-run resumes (its checkpoint restored into the CUDA
 // engine) and ends with the CPU reference's history and champion. Skips without a device.
+// evoctl watch across a kill -9 and a restart on the same address: it reconnects from the last
+// generation it showed and prints every generation exactly once, the recomputed ones included.
+TEST_F(Evod, EvoctlWatchReconnectsAcrossAKilledServerAndMissesNothing) {
+  const std::string address = "127.0.0.1:" + std::to_string(testing::free_port());
+  const std::vector<std::string> flags = {"--checkpoint-every", "7", "--checkpoint-seconds", "0",
+                                          "--worker-threads",   "1"};
+  const v1::JobSpec spec = long_spec();
+  auto first = std::make_unique<EvodProcess>(state(), flags, address);
+  ASSERT_TRUE(first->start());
+  const std::string id = submit(*first, spec).id();
+
+  // the watch runs in the background, printing one JSON event per line
+  const std::string out = dir_.path() + "/watch.jsonl";
+  std::FILE* watch_pipe = popen((std::string(EVOCTL_PATH) + " watch " + id + " --json --server " + address + " > " +
+                                 out + " 2>" + dir_.path() + "/watch.err")
+                                    .c_str(),
+                                "r");
+  ASSERT_NE(watch_pipe, nullptr);
+  wait_for(*first, id, [](const v1::Job& j) { return j.generation() >= 40; });
+  first->kill_now();
+  first.reset();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // the watch sees the stream break
+  EvodProcess second(state(), flags, address);
+  ASSERT_TRUE(second.start());
+  const int status = pclose(watch_pipe);
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+
+  // every generation once, in order, and the same bits as the in-process run
+  std::ifstream lines(out);
+  std::string line;
+  std::vector<v1::GenerationReport> reports;
+  while (std::getline(lines, line)) {
+    v1::WatchJobEvent event;
+    ASSERT_TRUE(google::protobuf::util::JsonStringToMessage(line, &event).ok()) << line;
+    if (event.has_report()) reports.push_back(event.report());
+  }
+  const Reference ref = reference_run(spec);
+  expect_history_matches(reports, ref);
+  std::ifstream err(dir_.path() + "/watch.err");
+  const std::string said((std::istreambuf_iterator<char>(err)), std::istreambuf_iterator<char>());
+  EXPECT_NE(said.find("reconnecting"), std::string::npos) << said;  // it did lose the stream
+}
+
 TEST_F(Evod, CudaJobKilledMidRunEndsAsTheCpuReference) {
   const std::optional<gpu::DeviceInfo> device = gpu::cuda_device_info();
   if (!device) GTEST_SKIP() << "no CUDA device";
