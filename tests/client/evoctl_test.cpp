@@ -18,29 +18,12 @@
 #include "evo_client.hpp"
 #include "format.hpp"
 #include "progress.hpp"
+#include "temp_dir.hpp"
 
 namespace evo::client {
 namespace {
 
-// a fresh directory, removed with everything in it at the end of the test
-class TempDir {
- public:
-  TempDir() {
-    char tmpl[] = "/tmp/evoctl_test_XXXXXX";
-    path_ = mkdtemp(tmpl);
-  }
-  ~TempDir() { std::filesystem::remove_all(path_); }
-  const std::filesystem::path& path() const { return path_; }
-  std::string write(const std::string& name, const std::string& text) const {
-    const auto p = path_ / name;
-    std::filesystem::create_directories(p.parent_path());
-    std::ofstream(p, std::ios::binary) << text;
-    return p.string();
-  }
-
- private:
-  std::filesystem::path path_;
-};
+using evo::testing::TempDir;
 
 std::vector<std::string> split(const std::string& s, char sep) {
   std::vector<std::string> parts;

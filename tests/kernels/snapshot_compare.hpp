@@ -12,6 +12,7 @@
 #include "es/checkpoint.hpp"
 #include "es/engine.hpp"
 #include "evo/job_spec.hpp"
+#include "temp_dir.hpp"
 
 namespace evo::testing {
 
@@ -84,28 +85,6 @@ inline std::unique_ptr<es::Engine> engine_or_die(JobSpec spec, Backend backend, 
   EXPECT_TRUE(e) << e.status().message();
   return e ? std::move(*e) : nullptr;
 }
-
-// A fresh directory under the system's temporary directory, removed with its contents.
-class TempDir {
- public:
-  TempDir() {
-    std::string tmpl = (std::filesystem::temp_directory_path() / "evo_test_XXXXXX").string();
-    path_ = mkdtemp(tmpl.data()) ? tmpl : std::string();
-    EXPECT_FALSE(path_.empty()) << "cannot create a temporary directory";
-  }
-  ~TempDir() {
-    std::error_code ignored;
-    if (!path_.empty()) std::filesystem::remove_all(path_, ignored);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-
-  // `name` inside the directory.
-  std::string file(const std::string& name) const { return path_ + "/" + name; }
-
- private:
-  std::string path_;
-};
 
 // `s` after a trip through the checkpoint file `path` (written, then read back).
 inline es::Snapshot through_checkpoint(const es::Snapshot& s, const std::string& path) {

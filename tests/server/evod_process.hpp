@@ -21,25 +21,9 @@
 #include <vector>
 
 #include "evo/v1/evo.grpc.pb.h"
+#include "temp_dir.hpp"
 
 namespace evo::testing {
-
-// A fresh empty directory under /tmp, removed by the destructor.
-class TempDir {
- public:
-  TempDir() {
-    char tmpl[] = "/tmp/evod_test_XXXXXX";
-    path_ = mkdtemp(tmpl);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-  const std::string& path() const { return path_; }
-
- private:
-  std::string path_;
-};
 
 // The evod binary: $EVOD_PATH when set (a packed copy on another machine), else the one built here.
 inline std::string evod_path() {
