@@ -19,17 +19,21 @@
 
 namespace evo::jobs {
 
-// A job's record, history and run; every field is guarded by JobManager::mu_.
+// A job's record, history and run; every field is guarded by JobManager::mu_. What watchers read
+// (history, published, version, wakes) is also guarded by watch_mu: it is written holding both
+// and read holding either, so that a watch never waits for mu_, which is held across disk writes.
 struct JobEntry {
   v1::Job job;
   std::vector<v1::GenerationReport> history;  // history[g] is generation g
-  JobModel model;                             // compiled from job.spec, backend resolved for this server
-  std::uint64_t version = 1;                  // bumped at every change of the record that watchers see
-  std::vector<std::function<void()>> wakes;   // watchers waiting for the next change
-  StopRequest stop = StopRequest::kNone;      // asked of the running run
-  bool running = false;                       // a run thread owns the job
-  std::uint64_t device_bytes = 0;             // device memory reserved by its run (CUDA backend)
-  bool allocated = false;                     // its run has allocated them (free memory shows it)
+  std::mutex watch_mu;
+  v1::Job published;                         // the record as watchers see it
+  JobModel model;                            // compiled from job.spec, backend resolved for this server
+  std::uint64_t version = 1;                 // bumped at every change of the record that watchers see
+  std::vector<std::function<void()>> wakes;  // watchers waiting for the next change
+  StopRequest stop = StopRequest::kNone;     // asked of the running run
+  bool running = false;                      // a run thread owns the job
+  std::uint64_t device_bytes = 0;            // device memory reserved by its run (CUDA backend)
+  bool allocated = false;                    // its run has allocated them (free memory shows it)
 };
 
 namespace {
@@ -86,12 +90,21 @@ class JobManager::Hooks final : public RunHooks {
     {
       std::lock_guard lock(m_.mu_);
       v1::Job& job = entry_->job;
-      entry_->history.push_back(report);
       job.set_generation(report.generation());
       job.set_evaluations(report.evaluations());
       job.set_best_fitness(report.best_ever());
       job.set_best_generation(report.best_ever_generation());
       job.set_running_seconds(report.elapsed_seconds());
+      {
+        std::lock_guard published(entry_->watch_mu);
+        entry_->history.push_back(report);
+        v1::Job& p = entry_->published;
+        p.set_generation(job.generation());
+        p.set_evaluations(job.evaluations());
+        p.set_best_fitness(job.best_fitness());
+        p.set_best_generation(job.best_generation());
+        p.set_running_seconds(job.running_seconds());
+      }
       m_.take_wakes(*entry_);
       spdlog::info("{}: generation {}/{}: best ever {:.7g}, max {:.7g}, mean {:.7g}, std {:.4g} ({:.3f} s)", job.id(),
                    report.generation(), job.generations_budget(), report.best_ever(), report.max(), report.mean(),
@@ -132,13 +145,13 @@ class JobManager::Hooks final : public RunHooks {
 // watching
 
 std::optional<v1::WatchJobEvent> JobWatch::next(std::function<void()> wake) {
-  std::lock_guard lock(manager_->mu_);
   JobEntry& e = *entry_;
+  std::lock_guard lock(e.watch_mu);
   v1::WatchJobEvent event;
   if (!sent_record_) {
     sent_record_ = true;
     version_seen_ = e.version;
-    *event.mutable_job() = e.job;
+    *event.mutable_job() = e.published;
     return event;
   }
   if (next_generation_ < static_cast<std::int64_t>(e.history.size())) {
@@ -146,10 +159,10 @@ std::optional<v1::WatchJobEvent> JobWatch::next(std::function<void()> wake) {
     return event;
   }
   // a change of the record, or the end (also for a watch that began after it)
-  if (!finished_ && (version_seen_ != e.version || is_final(e.job.state()))) {
+  if (!finished_ && (version_seen_ != e.version || is_final(e.published.state()))) {
     version_seen_ = e.version;
-    *event.mutable_job() = e.job;
-    finished_ = is_final(e.job.state());
+    *event.mutable_job() = e.published;
+    finished_ = is_final(e.published.state());
     return event;
   }
   if (!finished_) e.wakes.push_back(std::move(wake));
@@ -220,6 +233,7 @@ Expected<std::unique_ptr<JobManager>> JobManager::open(const ManagerConfig& conf
       spdlog::info("{}: recovered, {}: {}", job.id(), state_name(job.state()), job.message());
       if (m->save(*entry).is_ok() && is_final(job.state())) m->store_->drop_checkpoint(job.id()).is_ok();
     }
+    entry->published = job;
     m->jobs_.emplace(job.id(), std::move(entry));
   }
   m->schedule();
@@ -241,12 +255,17 @@ Expected<std::shared_ptr<JobManager::Entry>> JobManager::find(const std::string&
 Status JobManager::save(const Entry& entry) { return store_->save_job(entry.job); }
 
 void JobManager::take_wakes(Entry& entry) {
+  std::lock_guard lock(entry.watch_mu);
   for (auto& w : entry.wakes) deferred_wakes_.push_back(std::move(w));
   entry.wakes.clear();
 }
 
 void JobManager::changed(Entry& entry) {
-  ++entry.version;
+  {
+    std::lock_guard lock(entry.watch_mu);
+    entry.published = entry.job;
+    ++entry.version;
+  }
   take_wakes(entry);
 }
 
@@ -305,6 +324,7 @@ Expected<v1::Job> JobManager::submit(const v1::JobSpec& wire) {
   spdlog::info("{}: submitted: task {}, {} genes, mu {}, lambda {}, {} generations, seed {}", job.id(),
                entry->model.spec.task, entry->model.length, entry->model.mu, entry->model.lambda,
                entry->model.generations, entry->model.seed);
+  entry->published = job;
   jobs_.emplace(job.id(), entry);
   schedule();
   return entry->job;
@@ -603,7 +623,7 @@ Expected<std::unique_ptr<JobWatch>> JobManager::watch(const std::string& id, std
   std::lock_guard lock(mu_);
   auto found = find(id);
   if (!found) return found.status();
-  return std::unique_ptr<JobWatch>(new JobWatch(this, *found, from_generation));
+  return std::unique_ptr<JobWatch>(new JobWatch(*found, from_generation));
 }
 
 v1::ServerInfo JobManager::info() const {

@@ -54,10 +54,9 @@ class JobWatch {
 
  private:
   friend class JobManager;
-  JobWatch(JobManager* manager, std::shared_ptr<JobEntry> entry, std::int64_t from_generation)
-      : manager_(manager), entry_(std::move(entry)), next_generation_(from_generation) {}
+  JobWatch(std::shared_ptr<JobEntry> entry, std::int64_t from_generation)
+      : entry_(std::move(entry)), next_generation_(from_generation) {}
 
-  JobManager* manager_;
   std::shared_ptr<JobEntry> entry_;
   std::int64_t next_generation_;
   std::uint64_t version_seen_ = 0;
@@ -92,7 +91,6 @@ class JobManager {
   void shutdown();
 
  private:
-  friend class JobWatch;
   using Entry = JobEntry;
   class Hooks;
   // wakes the watchers of whatever changed in its scope, after the scope's lock is released
