@@ -293,13 +293,22 @@ int main(int argc, char** argv) {
                                        "cancelled)");
     add_common(sub, common);
     sub->add_option("JOB", job_id, "job id")->required();
-    sub->add_option("--from", from_generation, "first generation report to show (0: the whole history)")
-        ->check(CLI::NonNegativeNumber);
+    auto* from = sub->add_option("--from", from_generation,
+                                 "first generation report to show (0: the whole history; default: from the job's "
+                                 "current generation)")
+                     ->check(CLI::NonNegativeNumber);
     sub->add_option("--every", every, "off a terminal: a progress line every N generations")->capture_default_str();
-    sub->callback([&] {
-      command = [&] {
+    sub->callback([&, from] {
+      command = [&, from] {
         Client client = evo::client::connect(evo::client::server_address(common.server));
-        return watch(client, job_id, from_generation, every, common.json);
+        // live by default: a long job's history is not replayed line by line
+        std::int64_t start = from_generation;
+        if (from->count() == 0) {
+          v1::Job job;
+          if (grpc::Status s = client.get_job(job_id, &job); !s.ok()) return fail(s, client);
+          start = std::max<std::int64_t>(0, job.generation());
+        }
+        return watch(client, job_id, start, every, common.json);
       };
     });
   }

@@ -41,11 +41,17 @@ TEST_F(EvoctlEvod, SubmitWatchDownloadAndReplayAChampion) {
   const std::string id = trimmed(submitted.output);
   EXPECT_EQ(id, "job-000001");
 
-  // watch to the end: the last progress line reached the budget; exit 0 for a succeeded job
-  const Outcome watched = evoctl(evod_, "watch " + id + " --every 5");
+  // watch from the start to the end: every 5th generation, then the budget; exit 0 for a succeeded job
+  const Outcome watched = evoctl(evod_, "watch " + id + " --from 0 --every 5");
   EXPECT_EQ(watched.exit_code, 0) << watched.output;
+  EXPECT_NE(watched.output.find("gen      5/15"), std::string::npos) << watched.output;
   EXPECT_NE(watched.output.find("15/15"), std::string::npos) << watched.output;
   EXPECT_NE(watched.output.find("100%"), std::string::npos) << watched.output;
+  // by default a watch starts at the job's current generation: here, its last
+  const Outcome live = evoctl(evod_, "watch " + id + " --every 5");
+  EXPECT_EQ(live.exit_code, 0) << live.output;
+  EXPECT_EQ(live.output.find("gen      5/15"), std::string::npos) << live.output;
+  EXPECT_NE(live.output.find("15/15"), std::string::npos) << live.output;
 
   // status, history as CSV (a header and one row per generation 0..15), the listing
   const Outcome status = evoctl(evod_, "status " + id);

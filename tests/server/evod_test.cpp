@@ -369,8 +369,8 @@ TEST_F(Evod, EvoctlWatchReconnectsAcrossAKilledServerAndMissesNothing) {
 
   // the watch runs in the background, printing one JSON event per line
   const std::string out = dir_.path() + "/watch.jsonl";
-  std::FILE* watch_pipe = popen((std::string(EVOCTL_PATH) + " watch " + id + " --json --server " + address + " > " +
-                                 out + " 2>" + dir_.path() + "/watch.err")
+  std::FILE* watch_pipe = popen((std::string(EVOCTL_PATH) + " watch " + id + " --from 0 --json --server " + address +
+                                 " > " + out + " 2>" + dir_.path() + "/watch.err")
                                     .c_str(),
                                 "r");
   ASSERT_NE(watch_pipe, nullptr);
