@@ -26,7 +26,7 @@ evo_add_test(kernels_test
 evo_add_test(server_test server/evo_run_test.cpp)
 target_compile_definitions(server_test PRIVATE EVO_RUN_PATH="$<TARGET_FILE:evo-run>" EVOCTL_PATH="$<TARGET_FILE:evoctl>")
 add_dependencies(server_test evo-run evoctl)
-evo_add_test(evod_test server/evod_test.cpp)
+evo_add_test(evod_test server/evod_test.cpp server/job_store_test.cpp)
 target_link_libraries(evod_test PRIVATE evo_server evo_replay)
 target_compile_definitions(evod_test PRIVATE EVOD_PATH="$<TARGET_FILE:evod>" EVOCTL_PATH="$<TARGET_FILE:evoctl>")
 add_dependencies(evod_test evod evoctl)
