@@ -66,36 +66,28 @@ grpc::Status Client::submit_job(const v1::JobSpec& spec, v1::Job* job) {
   return stub_->SubmitJob(&context, spec, job);
 }
 
-grpc::Status Client::get_job(const std::string& id, v1::Job* job) {
+grpc::Status Client::job_call(JobMethod method, const std::string& id, v1::Job* job) {
   grpc::ClientContext context;
   set_call_deadline(&context);
   v1::JobRequest request;
   request.set_id(id);
-  return stub_->GetJob(&context, request, job);
+  return (stub_.get()->*method)(&context, request, job);
+}
+
+grpc::Status Client::get_job(const std::string& id, v1::Job* job) {
+  return job_call(&v1::Evo::StubInterface::GetJob, id, job);
 }
 
 grpc::Status Client::cancel_job(const std::string& id, v1::Job* job) {
-  grpc::ClientContext context;
-  set_call_deadline(&context);
-  v1::JobRequest request;
-  request.set_id(id);
-  return stub_->CancelJob(&context, request, job);
+  return job_call(&v1::Evo::StubInterface::CancelJob, id, job);
 }
 
 grpc::Status Client::pause_job(const std::string& id, v1::Job* job) {
-  grpc::ClientContext context;
-  set_call_deadline(&context);
-  v1::JobRequest request;
-  request.set_id(id);
-  return stub_->PauseJob(&context, request, job);
+  return job_call(&v1::Evo::StubInterface::PauseJob, id, job);
 }
 
 grpc::Status Client::resume_job(const std::string& id, v1::Job* job) {
-  grpc::ClientContext context;
-  set_call_deadline(&context);
-  v1::JobRequest request;
-  request.set_id(id);
-  return stub_->ResumeJob(&context, request, job);
+  return job_call(&v1::Evo::StubInterface::ResumeJob, id, job);
 }
 
 grpc::Status Client::get_server_info(v1::ServerInfo* info) {

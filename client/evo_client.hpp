@@ -82,6 +82,10 @@ class Client {
                                  const std::function<bool(std::string_view data)>& on_data);
 
  private:
+  // one call that names a job and answers with its record (get, cancel, pause, resume)
+  using JobMethod = grpc::Status (v1::Evo::StubInterface::*)(grpc::ClientContext*, const v1::JobRequest&, v1::Job*);
+  grpc::Status job_call(JobMethod method, const std::string& id, v1::Job* job);
+
   std::string address_;
   std::shared_ptr<grpc::Channel> channel_;
   std::unique_ptr<v1::Evo::Stub> stub_;
