@@ -76,13 +76,20 @@ void rotation_of(const Quat& q, double r[9]) {
 }
 
 // runs `steps` steps of the sinusoid gait from the world's current state
-void run_sinusoids(RobotWorld& w, int steps) {
+// `steps` physics steps under sinusoid actions; usable on any thread
+Status step_sinusoids(RobotWorld& w, int steps) {
   std::vector<float> a(static_cast<std::size_t>(w.dof()));
   for (int i = 0; i < steps; ++i) {
     sinusoid_actions(w.step_count(), w.params().dt, a);
-    ASSERT_TRUE(w.apply_actions(a).is_ok());
-    ASSERT_TRUE(w.step().is_ok());
+    EVO_RETURN_IF_ERROR(w.apply_actions(a));
+    EVO_RETURN_IF_ERROR(w.step());
   }
+  return Status::ok();
+}
+
+void run_sinusoids(RobotWorld& w, int steps) {
+  const Status s = step_sinusoids(w, steps);
+  ASSERT_TRUE(s.is_ok()) << s.message();
 }
 
 using WorldTest = testing::PhysicsTest;
@@ -417,13 +424,9 @@ TEST_F(WorldTest, ConcurrentThreadsGiveBitIdenticalStates) {
           errors[t] = w.status().message();
           return;
         }
-        std::vector<float> a(static_cast<std::size_t>(w->dof()));
-        for (int i = 0; i < 2000; ++i) {
-          sinusoid_actions(w->step_count(), p.dt, a);
-          if (!w->apply_actions(a).is_ok() || !w->step().is_ok()) {
-            errors[t] = "step failed";
-            return;
-          }
+        if (const Status s = step_sinusoids(*w, 2000); !s.is_ok()) {
+          errors[t] = s.message();
+          return;
         }
         if (w->ode_messages() != 0) errors[t] = "ODE messages: " + last_ode_message();
         got[t] = all_states(*w);
@@ -442,11 +445,7 @@ TEST_F(WorldTest, ConcurrentThreadsGiveBitIdenticalStates) {
     std::string error;
     std::thread other([&] {
       ThreadPhysics physics;
-      std::vector<float> a(static_cast<std::size_t>(moved->dof()));
-      for (int i = 0; i < 1000; ++i) {
-        sinusoid_actions(moved->step_count(), p.dt, a);
-        if (!moved->apply_actions(a).is_ok() || !moved->step().is_ok()) error = "step failed";
-      }
+      error = step_sinusoids(*moved, 1000).message();
     });
     other.join();
     EXPECT_EQ(error, "");
