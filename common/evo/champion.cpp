@@ -80,7 +80,7 @@ JobSpec spec_from_json(const json& j) {
 
 const char* evo_version() { return "0.1.0"; }
 
-std::string format_champion(const ChampionRecord& r) {
+std::string format_champion(const ChampionRecord& r, const JobModel& job) {
   json j = {{"format", "evo.champion"},
             {"version", kChampionFormatVersion},
             {"provenance", {{"evo_version", evo_version()}, {"job_id", r.job_id}}},
@@ -90,18 +90,14 @@ std::string format_champion(const ChampionRecord& r) {
             {"fitness", r.fitness},
             {"genes", r.genes}};
   // what the genome is, in words, for readers of the file (compile_job derives it again on reading)
-  if (const auto job = compile_job(r.spec); job && is_robot_task(job->kind)) {
-    j["robot"] = job->robot->name;
+  if (is_robot_task(job.kind)) {
+    j["robot"] = job.robot->name;
     j["controller"] = {{"network", "elman"},
-                       {"inputs", job->controller.inputs},
-                       {"hidden", job->controller.hidden},
-                       {"outputs", job->controller.outputs}};
+                       {"inputs", job.controller.inputs},
+                       {"hidden", job.controller.hidden},
+                       {"outputs", job.controller.outputs}};
   }
   return j.dump(1) + "\n";
-}
-
-Status write_champion(const std::string& path, const ChampionRecord& r) {
-  return write_file_atomically(path, format_champion(r));
 }
 
 Expected<ChampionRecord> read_champion(const std::string& path) {

@@ -34,14 +34,11 @@ struct ChampionRecord {
   std::string job_id;  // the evod job that produced it; empty outside evod
 };
 
-// The file's text.
-std::string format_champion(const ChampionRecord& record);
+// The file's text; `job` is the compiled record.spec (it names the robot and the network shape).
+std::string format_champion(const ChampionRecord& record, const JobModel& job);
 
 // Parses a champion file's text; `source` names it in errors.
 Expected<ChampionRecord> parse_champion(const std::string& text, const std::string& source);
-
-// Writes `record` to `path` atomically (temporary file, fsync, rename).
-Status write_champion(const std::string& path, const ChampionRecord& record);
 
 // Reads a champion file, checking its format, version and gene count.
 Expected<ChampionRecord> read_champion(const std::string& path);

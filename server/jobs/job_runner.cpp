@@ -63,7 +63,8 @@ Expected<RunResult> run_job(const RunSetup& setup, RunHooks& hooks) {
     std::string champion;
     const es::Champion& c = snap->champion;
     if (c.slot >= 0 && (final || c.generation != saved_champion_generation || c.fitness != saved_champion_fitness)) {
-      champion = format_champion({m.spec, engine.backend(), c.generation, c.fitness, snap->champion_genes, setup.id});
+      champion =
+          format_champion({m.spec, engine.backend(), c.generation, c.fitness, snap->champion_genes, setup.id}, m);
       saved_champion_generation = c.generation;
       saved_champion_fitness = c.fitness;
     }

@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <fstream>
 
+#include "evo/atomic_file.hpp"
+
 namespace evo {
 namespace {
 
@@ -27,7 +29,7 @@ TEST(Champion, RoundTripsEveryBit) {
   r.fitness = -1.0f / 3.0f;
   r.genes = {0.1f, -1e-38f, 3.4e38f, 1.0f / 7.0f, -0.0f};
   const std::string path = dir / "c.json";
-  ASSERT_TRUE(write_champion(path, r).is_ok());
+  ASSERT_TRUE(write_file_atomically(path, format_champion(r, *compile_job(r.spec))).is_ok());
   EXPECT_FALSE(std::filesystem::exists(path + ".tmp"));
   const auto back = read_champion(path);
   ASSERT_TRUE(back) << back.status().message();
