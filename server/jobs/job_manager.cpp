@@ -61,6 +61,15 @@ Status not_found(const std::string& id) { return {StatusCode::kNotFound, "no job
 
 Status failed_precondition(const std::string& message) { return {StatusCode::kFailedPrecondition, message}; }
 
+// The record's fields that follow the generation reports.
+void record_progress(const v1::GenerationReport& report, v1::Job& job) {
+  job.set_generation(report.generation());
+  job.set_evaluations(report.evaluations());
+  job.set_best_fitness(report.best_ever());
+  job.set_best_generation(report.best_ever_generation());
+  job.set_running_seconds(report.elapsed_seconds());
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
@@ -90,20 +99,11 @@ class JobManager::Hooks final : public RunHooks {
     {
       std::lock_guard lock(m_.mu_);
       v1::Job& job = entry_->job;
-      job.set_generation(report.generation());
-      job.set_evaluations(report.evaluations());
-      job.set_best_fitness(report.best_ever());
-      job.set_best_generation(report.best_ever_generation());
-      job.set_running_seconds(report.elapsed_seconds());
+      record_progress(report, job);
       {
         std::lock_guard published(entry_->watch_mu);
         entry_->history.push_back(report);
-        v1::Job& p = entry_->published;
-        p.set_generation(job.generation());
-        p.set_evaluations(job.evaluations());
-        p.set_best_fitness(job.best_fitness());
-        p.set_best_generation(job.best_generation());
-        p.set_running_seconds(job.running_seconds());
+        record_progress(report, entry_->published);
       }
       m_.take_wakes(*entry_);
       spdlog::info("{}: generation {}/{}: best ever {:.7g}, max {:.7g}, mean {:.7g}, std {:.4g} ({:.3f} s)", job.id(),
@@ -193,6 +193,7 @@ Expected<std::unique_ptr<JobManager>> JobManager::open(const ManagerConfig& conf
   if (!recovered) return recovered.status();
   std::unique_ptr<JobManager> m(new JobManager(config, std::move(*store)));
 
+  const bool have_device = gpu::cuda_device_info().has_value();
   std::lock_guard lock(m->mu_);
   for (store::StoredJob& stored : *recovered) {
     auto entry = std::make_shared<Entry>();
@@ -203,7 +204,7 @@ Expected<std::unique_ptr<JobManager>> JobManager::open(const ManagerConfig& conf
       auto spec = job_spec_from_proto(job.spec());
       auto model = spec ? compile_job(*spec) : Expected<JobModel>(spec.status());
       if (model) {
-        auto backend = es::resolve_backend(*model, gpu::cuda_device_info().has_value());
+        auto backend = es::resolve_backend(*model, have_device);
         if (backend)
           model->backend = *backend;
         else
@@ -218,11 +219,15 @@ Expected<std::unique_ptr<JobManager>> JobManager::open(const ManagerConfig& conf
         const std::int64_t resume_at = stored.checkpoint_generation;
         // the record goes back to the checkpoint; the generations after it are recomputed
         const v1::GenerationReport* last = entry->history.empty() ? nullptr : &entry->history.back();
-        job.set_generation(last ? last->generation() : -1);
-        job.set_evaluations(last ? last->evaluations() : 0);
-        job.set_best_fitness(last ? last->best_ever() : std::numeric_limits<float>::quiet_NaN());
-        job.set_best_generation(last ? last->best_ever_generation() : -1);
-        job.set_running_seconds(last ? last->elapsed_seconds() : 0.0);
+        if (last) {
+          record_progress(*last, job);
+        } else {
+          job.set_generation(-1);
+          job.set_evaluations(0);
+          job.set_best_fitness(std::numeric_limits<float>::quiet_NaN());
+          job.set_best_generation(-1);
+          job.set_running_seconds(0.0);
+        }
         job.set_checkpoint_generation(resume_at);
         const std::string from = resume_at >= 0
                                      ? "continues from its checkpoint at generation " + std::to_string(resume_at)
@@ -336,9 +341,9 @@ std::uint64_t JobManager::reserved_device_bytes() const {
   return reserved;
 }
 
-bool JobManager::admit(const Entry& entry, std::string& waiting_for) const {
+bool JobManager::admit(const Entry& entry, const std::optional<gpu::DeviceInfo>& device,
+                       std::string& waiting_for) const {
   if (entry.model.backend != Backend::kCuda) return true;
-  const std::optional<gpu::DeviceInfo> device = gpu::cuda_device_info();
   const std::uint64_t need = entry.job.state_bytes();
   // runs that have started but not yet allocated still take from what is free now
   std::uint64_t starting = 0;
@@ -354,23 +359,25 @@ void JobManager::schedule() {
   if (shutting_down_) return;
   int running = 0;
   for (const auto& [id, e] : jobs_) running += e->running ? 1 : 0;
+  // the device is asked once per pass, and only when a CUDA job is up for admission
+  std::optional<std::optional<gpu::DeviceInfo>> device;
   for (const auto& [id, e] : jobs_) {
     if (running >= config_.max_running_jobs) break;
     if (e->job.state() != v1::JOB_STATE_QUEUED || e->running) continue;
+    if (e->model.backend == Backend::kCuda && !device) device = gpu::cuda_device_info();
     std::string waiting_for;
-    if (!admit(*e, waiting_for)) {
+    if (!admit(*e, device.value_or(std::nullopt), waiting_for)) {
       if (e->job.message() != waiting_for) {
         e->job.set_message(waiting_for);
         changed(*e);
       }
       break;  // strict submission order: later jobs wait behind this one
     }
-    start(e);
-    ++running;
+    if (start(e)) ++running;
   }
 }
 
-void JobManager::start(const std::shared_ptr<Entry>& entry) {
+bool JobManager::start(const std::shared_ptr<Entry>& entry) {
   entry->running = true;
   entry->stop = StopRequest::kNone;
   entry->job.set_state(v1::JOB_STATE_RUNNING);
@@ -382,12 +389,16 @@ void JobManager::start(const std::shared_ptr<Entry>& entry) {
   ++active_runs_;
   try {
     std::thread([this, entry] { run(entry); }).detach();
+    return true;
   } catch (const std::system_error& e) {
     --active_runs_;
     entry->running = false;
     entry->job.set_state(v1::JOB_STATE_QUEUED);
     entry->job.set_message(std::string("evod could not start a thread for it, retried at the next change: ") +
                            e.what());
+    save(*entry).is_ok();
+    changed(*entry);
+    return false;
   }
 }
 

@@ -20,6 +20,7 @@
 
 #include "evo/status.hpp"
 #include "evo/v1/evo.pb.h"
+#include "gpu/device_info.hpp"
 #include "jobs/job_runner.hpp"
 #include "jobs/job_store.hpp"
 
@@ -103,14 +104,15 @@ class JobManager {
   JobManager(const ManagerConfig& config, std::unique_ptr<store::JobStore> store);
   Expected<std::shared_ptr<Entry>> find(const std::string& id) const;  // mu_ held
   void schedule();                                                     // mu_ held
-  void start(const std::shared_ptr<Entry>& entry);                     // mu_ held
+  bool start(const std::shared_ptr<Entry>& entry);                     // mu_ held; false: no thread could start
   void run(std::shared_ptr<Entry> entry);                              // a job's thread
   void take_wakes(Entry& entry);    // mu_ held: the entry's watchers are woken by the next wake_watchers()
   void changed(Entry& entry);       // mu_ held: the record changed (version bump), wake its watchers
   void wake_watchers();             // mu_ not held: calls the wakes taken so far
   Status save(const Entry& entry);  // mu_ held
-  bool admit(const Entry& entry, std::string& waiting_for) const;  // mu_ held
-  std::uint64_t reserved_device_bytes() const;                     // mu_ held: by running jobs
+  bool admit(const Entry& entry, const std::optional<gpu::DeviceInfo>& device,
+             std::string& waiting_for) const;   // mu_ held
+  std::uint64_t reserved_device_bytes() const;  // mu_ held: by running jobs
 
   ManagerConfig config_;
   std::unique_ptr<store::JobStore> store_;
