@@ -24,6 +24,14 @@ int fail(const evo::Status& s) {
   return s.code() == evo::StatusCode::kInvalidArgument ? 2 : 1;
 }
 
+// An enum's names (job_spec.hpp) as the map CLI11 checks flags against.
+template <class T, std::size_t N>
+std::map<std::string, T> name_map(const std::pair<const char*, T> (&table)[N]) {
+  std::map<std::string, T> m;
+  for (const auto& [name, v] : table) m.emplace(name, v);
+  return m;
+}
+
 // Shows a run's progress and writes its champion at the end.
 class RunPrinter final : public evo::jobs::RunHooks {
  public:
@@ -108,8 +116,7 @@ int main(int argc, char** argv) {
   app.add_option("--control-every", spec.walk.control_every, "walk: physics steps per controller step")
       ->capture_default_str();
   app.add_option("--placement", spec.walk.placement, "walk, goal: where controllers run: auto, cpu or gpu")
-      ->transform(CLI::CheckedTransformer(std::map<std::string, evo::Placement>{
-          {"auto", evo::Placement::kAuto}, {"cpu", evo::Placement::kCpu}, {"gpu", evo::Placement::kGpu}}));
+      ->transform(CLI::CheckedTransformer(name_map(evo::kPlacementNames)));
   app.add_option("--population", spec.es.population, "mu: parents per generation")->capture_default_str();
   app.add_option("--offspring", spec.es.offspring, "lambda: offspring per generation (0: mu)")->capture_default_str();
   app.add_option("--generations", spec.generations, "budget in generations")->capture_default_str();
@@ -121,17 +128,14 @@ int main(int argc, char** argv) {
   app.add_option("--mutation-sigma", spec.es.mutation_sigma, "std of a mutation, gene units")->capture_default_str();
   app.add_option("--elite-fraction", spec.es.elite_fraction, "fraction of mu kept by rank")->capture_default_str();
   app.add_option("--shaping", spec.es.shaping, "roulette fitness shaping: minmax or rank")
-      ->transform(CLI::CheckedTransformer(
-          std::map<std::string, evo::Shaping>{{"minmax", evo::Shaping::kMinMax}, {"rank", evo::Shaping::kRank}}));
+      ->transform(CLI::CheckedTransformer(name_map(evo::kShapingNames)));
   app.add_option("--init", spec.init, "initial genes: uniform or normal")
-      ->transform(CLI::CheckedTransformer(std::map<std::string, evo::InitDistribution>{
-          {"uniform", evo::InitDistribution::kUniform}, {"normal", evo::InitDistribution::kNormal}}));
+      ->transform(CLI::CheckedTransformer(name_map(evo::kInitNames)));
   app.add_option("--init-sigma", spec.init_sigma, "std of normal initial genes (default: range / 6)");
   app.add_option("--lower", spec.lower, "lower gene bound (default: the task's box)");
   app.add_option("--upper", spec.upper, "upper gene bound (default: the task's box)");
   app.add_option("--backend", spec.backend, "auto, cpu or cuda")
-      ->transform(CLI::CheckedTransformer(std::map<std::string, evo::Backend>{
-          {"auto", evo::Backend::kAuto}, {"cpu", evo::Backend::kCpu}, {"cuda", evo::Backend::kCuda}}));
+      ->transform(CLI::CheckedTransformer(name_map(evo::kBackendNames)));
   app.add_option("--threads", spec.threads, "CPU backend threads (0: one per core)")->capture_default_str();
   app.add_option("--champion", champion_path, "write the champion to this JSON file");
   app.add_option("--every", every, "print every N generations when not on a terminal")->capture_default_str();

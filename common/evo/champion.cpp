@@ -1,6 +1,7 @@
 #include "evo/champion.hpp"
 
 #include <nlohmann/json.hpp>
+#include <stdexcept>
 
 #include "evo/atomic_file.hpp"
 
@@ -38,6 +39,16 @@ json to_json(const JobSpec& s) {
   return j;
 }
 
+// The value a field names; an unknown name is an error that names the field and the choices.
+template <class T, std::size_t N>
+T named(const std::string& name, const char* field, const std::pair<const char*, T> (&table)[N]) {
+  const std::optional<T> v = from_name(name, table);
+  if (!v) {
+    throw std::invalid_argument(std::string(field) + " = \"" + name + "\" is not one of " + names_of(table));
+  }
+  return *v;
+}
+
 JobSpec spec_from_json(const json& j) {
   JobSpec s;
   s.task = j.at("task").get<std::string>();
@@ -45,8 +56,7 @@ JobSpec spec_from_json(const json& j) {
   const json& walk = j.at("walk");
   s.walk.robot = walk.at("robot").get<std::string>();
   s.walk.robot_file = walk.value("robot_file", "");
-  const std::string placement = walk.value("placement", "auto");
-  s.walk.placement = placement == "gpu" ? Placement::kGpu : placement == "cpu" ? Placement::kCpu : Placement::kAuto;
+  s.walk.placement = named(walk.value("placement", "auto"), "job.walk.placement", kPlacementNames);
   s.walk.hidden = walk.at("hidden").get<int>();
   s.walk.seconds = walk.at("seconds").get<float>();
   s.walk.control_every = walk.at("control_every").get<int>();
@@ -64,8 +74,8 @@ JobSpec spec_from_json(const json& j) {
   s.es.mutation_rate = es.at("mutation_rate").get<float>();
   s.es.mutation_sigma = es.at("mutation_sigma").get<float>();
   s.es.elite_fraction = es.at("elite_fraction").get<float>();
-  s.es.shaping = es.at("shaping").get<std::string>() == "rank" ? Shaping::kRank : Shaping::kMinMax;
-  s.init = j.at("init").get<std::string>() == "normal" ? InitDistribution::kNormal : InitDistribution::kUniform;
+  s.es.shaping = named(es.at("shaping").get<std::string>(), "job.es.shaping", kShapingNames);
+  s.init = named(j.at("init").get<std::string>(), "job.init", kInitNames);
   s.generations = j.at("generations").get<std::int64_t>();
   s.seed = j.at("seed").get<std::uint64_t>();
   if (j.contains("lower")) s.lower = j["lower"].get<float>();
@@ -132,6 +142,8 @@ Expected<ChampionRecord> parse_champion(const std::string& text, const std::stri
     }
     return r;
   } catch (const json::exception& e) {
+    return invalid_argument(source + ": " + e.what());
+  } catch (const std::invalid_argument& e) {
     return invalid_argument(source + ": " + e.what());
   }
 }

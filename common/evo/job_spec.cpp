@@ -183,34 +183,4 @@ Expected<JobModel> compile_job(const JobSpec& spec) {
   return m;
 }
 
-const char* shaping_name(Shaping s) { return s == Shaping::kMinMax ? "minmax" : "rank"; }
-
-const char* init_distribution_name(InitDistribution d) {
-  return d == InitDistribution::kUniform ? "uniform" : "normal";
-}
-
-const char* placement_name(Placement p) {
-  switch (p) {
-    case Placement::kAuto:
-      return "auto";
-    case Placement::kCpu:
-      return "cpu";
-    case Placement::kGpu:
-      return "gpu";
-  }
-  return "unknown";
-}
-
-const char* backend_name(Backend b) {
-  switch (b) {
-    case Backend::kAuto:
-      return "auto";
-    case Backend::kCpu:
-      return "cpu";
-    case Backend::kCuda:
-      return "cuda";
-  }
-  return "unknown";
-}
-
 }  // namespace evo

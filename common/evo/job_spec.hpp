@@ -8,6 +8,8 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
+#include <utility>
 #include <vector>
 
 #include "evo/analytic.hpp"
@@ -161,10 +163,45 @@ struct JobModel {
 // Checks every field of `spec` and derives the model; errors name the field, the value and the limit.
 Expected<JobModel> compile_job(const JobSpec& spec);
 
-// Lower-case names used in specs and messages.
-const char* shaping_name(Shaping s);
-const char* init_distribution_name(InitDistribution d);
-const char* backend_name(Backend b);
-const char* placement_name(Placement p);
+// The lower-case names of the enum-valued fields, as specs, files and messages spell them.
+inline constexpr std::pair<const char*, Shaping> kShapingNames[] = {{"minmax", Shaping::kMinMax},
+                                                                    {"rank", Shaping::kRank}};
+inline constexpr std::pair<const char*, InitDistribution> kInitNames[] = {{"uniform", InitDistribution::kUniform},
+                                                                          {"normal", InitDistribution::kNormal}};
+inline constexpr std::pair<const char*, Backend> kBackendNames[] = {
+    {"auto", Backend::kAuto}, {"cpu", Backend::kCpu}, {"cuda", Backend::kCuda}};
+inline constexpr std::pair<const char*, Placement> kPlacementNames[] = {
+    {"auto", Placement::kAuto}, {"cpu", Placement::kCpu}, {"gpu", Placement::kGpu}};
+
+// The value named `name` in `table`, if any.
+template <class T, std::size_t N>
+std::optional<T> from_name(std::string_view name, const std::pair<const char*, T> (&table)[N]) {
+  for (const auto& [n, v] : table) {
+    if (name == n) return v;
+  }
+  return std::nullopt;
+}
+
+// The names of `table`, "a, b, c", for messages.
+template <class T, std::size_t N>
+std::string names_of(const std::pair<const char*, T> (&table)[N]) {
+  std::string names;
+  for (const auto& [n, v] : table) names += (names.empty() ? "" : ", ") + std::string(n);
+  return names;
+}
+
+// The name of `value` in `table`.
+template <class T, std::size_t N>
+const char* name_of(T value, const std::pair<const char*, T> (&table)[N]) {
+  for (const auto& [n, v] : table) {
+    if (v == value) return n;
+  }
+  return "unknown";
+}
+
+inline const char* shaping_name(Shaping s) { return name_of(s, kShapingNames); }
+inline const char* init_distribution_name(InitDistribution d) { return name_of(d, kInitNames); }
+inline const char* backend_name(Backend b) { return name_of(b, kBackendNames); }
+inline const char* placement_name(Placement p) { return name_of(p, kPlacementNames); }
 
 }  // namespace evo

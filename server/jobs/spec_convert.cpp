@@ -26,32 +26,22 @@ Status check_labels(const v1::JobSpec& wire) {
   return Status::ok();
 }
 
-// Maps an enum-like string field; empty takes `fallback`.
+// Maps an enum-valued string field (names in job_spec.hpp); empty takes `fallback`.
 template <class T, std::size_t N>
-Status pick(const char* field, const std::string& value, const std::pair<const char*, T> (&choices)[N], T fallback,
+Status pick(const char* field, const std::string& value, const std::pair<const char*, T> (&names)[N], T fallback,
             T& out) {
   if (value.empty()) {
     out = fallback;
     return Status::ok();
   }
-  std::string names;
-  for (const auto& [name, v] : choices) {
-    if (value == name) {
-      out = v;
-      return Status::ok();
-    }
-    names += names.empty() ? name : std::string(", ") + name;
+  const std::optional<T> named = from_name(value, names);
+  if (!named) {
+    return invalid_argument(std::string(field) + " = \"" + value + "\" is not known: must be one of " +
+                            names_of(names));
   }
-  return invalid_argument(std::string(field) + " = \"" + value + "\" is not known: must be one of " + names);
+  out = *named;
+  return Status::ok();
 }
-
-constexpr std::pair<const char*, Shaping> kShapings[] = {{"minmax", Shaping::kMinMax}, {"rank", Shaping::kRank}};
-constexpr std::pair<const char*, InitDistribution> kInits[] = {{"uniform", InitDistribution::kUniform},
-                                                               {"normal", InitDistribution::kNormal}};
-constexpr std::pair<const char*, Placement> kPlacements[] = {
-    {"auto", Placement::kAuto}, {"cpu", Placement::kCpu}, {"gpu", Placement::kGpu}};
-constexpr std::pair<const char*, Backend> kBackends[] = {
-    {"auto", Backend::kAuto}, {"cpu", Backend::kCpu}, {"cuda", Backend::kCuda}};
 
 Status convert_walk(const v1::WalkSpec& w, WalkSpec& out) {
   if (!w.robot_file().empty()) {
@@ -73,7 +63,7 @@ Status convert_walk(const v1::WalkSpec& w, WalkSpec& out) {
   if (w.has_seconds()) out.seconds = w.seconds();
   if (w.has_control_every()) out.control_every = w.control_every();
   if (w.has_fall_height_fraction()) out.fall_height_fraction = w.fall_height_fraction();
-  return pick("walk.placement", w.placement(), kPlacements, Placement::kAuto, out.placement);
+  return pick("walk.placement", w.placement(), kPlacementNames, Placement::kAuto, out.placement);
 }
 
 }  // namespace
@@ -93,7 +83,7 @@ Expected<JobSpec> job_spec_from_proto(const v1::JobSpec& wire) {
   if (wire.goal().has_max_distance()) s.goal.max_distance = wire.goal().max_distance();
   if (wire.has_lower()) s.lower = wire.lower();
   if (wire.has_upper()) s.upper = wire.upper();
-  EVO_RETURN_IF_ERROR(pick("init", wire.init(), kInits, InitDistribution::kUniform, s.init));
+  EVO_RETURN_IF_ERROR(pick("init", wire.init(), kInitNames, InitDistribution::kUniform, s.init));
   if (wire.has_init_sigma()) s.init_sigma = wire.init_sigma();
 
   const v1::EsParams& es = wire.es();
@@ -103,14 +93,14 @@ Expected<JobSpec> job_spec_from_proto(const v1::JobSpec& wire) {
   if (es.has_mutation_rate()) s.es.mutation_rate = es.mutation_rate();
   if (es.has_mutation_sigma()) s.es.mutation_sigma = es.mutation_sigma();
   if (es.has_elite_fraction()) s.es.elite_fraction = es.elite_fraction();
-  EVO_RETURN_IF_ERROR(pick("es.shaping", es.shaping(), kShapings, Shaping::kMinMax, s.es.shaping));
+  EVO_RETURN_IF_ERROR(pick("es.shaping", es.shaping(), kShapingNames, Shaping::kMinMax, s.es.shaping));
 
   const v1::Budget& budget = wire.budget();
   if (budget.has_generations()) s.generations = budget.generations();
   if (budget.has_target_fitness()) s.target_fitness = budget.target_fitness();
   if (budget.has_max_seconds()) s.max_seconds = budget.max_seconds();
   if (wire.has_seed()) s.seed = wire.seed();
-  EVO_RETURN_IF_ERROR(pick("backend", wire.backend(), kBackends, Backend::kAuto, s.backend));
+  EVO_RETURN_IF_ERROR(pick("backend", wire.backend(), kBackendNames, Backend::kAuto, s.backend));
   if (wire.has_threads()) s.threads = wire.threads();
   return s;
 }

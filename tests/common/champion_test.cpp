@@ -54,6 +54,20 @@ TEST(Champion, RejectsForeignAndInconsistentFiles) {
   std::ofstream(path) << "not json";
   EXPECT_EQ(read_champion(path).status().code(), StatusCode::kInvalidArgument);
   EXPECT_FALSE(read_champion((dir / "missing.json").string()));
+  // an unknown name in an enum-valued field is refused, not read as the default
+  ChampionRecord r;
+  r.spec.dimensions = 2;
+  r.backend = "cpu";
+  r.genes = {0.5f, 0.25f};
+  std::string text = format_champion(r, *compile_job(r.spec));
+  const auto at = text.find("\"minmax\"");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, 8, "\"tournament\"");
+  const auto refused = parse_champion(text, "edited");
+  ASSERT_FALSE(refused);
+  EXPECT_NE(refused.status().message().find("job.es.shaping = \"tournament\""), std::string::npos)
+      << refused.status().message();
+  EXPECT_NE(refused.status().message().find("minmax, rank"), std::string::npos) << refused.status().message();
   std::filesystem::remove_all(dir);
 }
 
