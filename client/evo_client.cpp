@@ -21,12 +21,6 @@ Expected<std::string> read_text(const std::filesystem::path& path, const std::st
   return text;
 }
 
-std::string lower(std::string_view s) {
-  std::string out(s);
-  std::transform(out.begin(), out.end(), out.begin(), [](unsigned char c) { return std::tolower(c); });
-  return out;
-}
-
 std::string upper(std::string_view s) {
   std::string out(s);
   std::transform(out.begin(), out.end(), out.begin(), [](unsigned char c) { return std::toupper(c); });
@@ -461,13 +455,6 @@ Expected<v1::JobSpec> build_job_spec(const std::string& job_file, const std::str
 
 // --- job states ---
 
-std::string state_name(v1::JobState state) {
-  constexpr std::string_view kPrefix = "JOB_STATE_";
-  const std::string& full = v1::JobState_Name(state);
-  if (full.empty()) return "state " + std::to_string(static_cast<int>(state));
-  return lower(std::string_view(full).substr(full.rfind(kPrefix, 0) == 0 ? kPrefix.size() : 0));
-}
-
 Expected<v1::JobState> parse_state(std::string_view text) {
   std::string name = upper(text);
   if (name.rfind("JOB_STATE_", 0) != 0) name = "JOB_STATE_" + name;
@@ -476,10 +463,6 @@ Expected<v1::JobState> parse_state(std::string_view text) {
     return invalid_argument("unknown job state \"" + std::string(text) +
                             "\"; the states are: queued, running, paused, succeeded, failed, cancelled");
   return state;
-}
-
-bool is_final(v1::JobState state) {
-  return state == v1::JOB_STATE_SUCCEEDED || state == v1::JOB_STATE_FAILED || state == v1::JOB_STATE_CANCELLED;
 }
 
 // --- JSON output ---

@@ -18,6 +18,7 @@
 
 #include "evo/status.hpp"
 #include "evo/v1/evo.grpc.pb.h"
+#include "evo/v1/job_state.hpp"
 
 namespace evo::client {
 
@@ -200,14 +201,12 @@ Expected<v1::JobSpec> build_job_spec(const std::string& job_file, const std::str
 
 // --- job states ---
 
-// The lower-case short name of a state: "queued", "running", ...; "unspecified" for 0.
-std::string state_name(v1::JobState state);
+// The lower-case short name of a state, and whether it is final (proto/evo/v1/job_state.hpp).
+using v1::is_final;
+using v1::state_name;
 
 // Parses a state: its short name or its enum name, in any case ("running", "JOB_STATE_RUNNING").
 Expected<v1::JobState> parse_state(std::string_view text);
-
-// Whether a job in `state` has ended for good (SUCCEEDED, FAILED, CANCELLED).
-bool is_final(v1::JobState state);
 
 // --- JSON output ---
 

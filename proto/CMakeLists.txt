@@ -20,8 +20,9 @@ add_custom_command(
   DEPENDS ${evo_proto_src}
   COMMENT "protoc: evo/v1/evo.proto")
 
-add_library(evo_proto STATIC ${evo_proto_generated})
+add_library(evo_proto STATIC ${evo_proto_generated} evo/v1/job_state.cpp)
 target_include_directories(evo_proto SYSTEM PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
+target_include_directories(evo_proto PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(evo_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
 # generated code is not ours to warn about
-target_compile_options(evo_proto PRIVATE -w)
+set_source_files_properties(${evo_proto_generated} PROPERTIES COMPILE_OPTIONS -w)

@@ -14,6 +14,7 @@
 #include "evo/job_spec.hpp"
 #include "evo/parallel.hpp"
 #include "evo/sha256.hpp"
+#include "evo/v1/job_state.hpp"
 #include "gpu/device_info.hpp"
 #include "jobs/spec_convert.hpp"
 
@@ -46,16 +47,8 @@ constexpr int kMaxHistoryReports = 100000;
 constexpr int kDefaultHistoryReports = 10000;  // about 1 MB, under gRPC's default 4 MiB message limit
 constexpr std::size_t kMaxIdBytes = 64;
 
-bool is_final(v1::JobState s) {
-  return s == v1::JOB_STATE_SUCCEEDED || s == v1::JOB_STATE_FAILED || s == v1::JOB_STATE_CANCELLED;
-}
-
-std::string state_name(v1::JobState s) {
-  std::string name = v1::JobState_Name(s);
-  name = name.substr(std::string("JOB_STATE_").size());
-  std::transform(name.begin(), name.end(), name.begin(), [](unsigned char c) { return std::tolower(c); });
-  return name;
-}
+using v1::is_final;
+using v1::state_name;
 
 Status not_found(const std::string& id) { return {StatusCode::kNotFound, "no job has id \"" + id + "\""}; }
 

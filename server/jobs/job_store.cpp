@@ -12,6 +12,7 @@
 #include <spdlog/spdlog.h>
 #include "es/checkpoint.hpp"
 #include "evo/atomic_file.hpp"
+#include "evo/v1/job_state.hpp"
 
 namespace evo::store {
 namespace {
@@ -27,9 +28,7 @@ Status io_error(const std::string& what, const std::string& path) {
   return unavailable(what + " " + path + ": " + std::strerror(errno));
 }
 
-bool is_final(v1::JobState s) {
-  return s == v1::JOB_STATE_SUCCEEDED || s == v1::JOB_STATE_FAILED || s == v1::JOB_STATE_CANCELLED;
-}
+using v1::is_final;
 
 // history.pb frames: a 4-byte little-endian length, then that many bytes of a GenerationReport
 std::string frame(const v1::GenerationReport& r) {
