@@ -57,8 +57,6 @@ std::string history_table_row(const v1::GenerationReport& report);
 std::string history_csv_header();
 std::string history_csv_row(const v1::GenerationReport& report);
 
-// The numbers of a progress line for a report; the rate is the job's own (generation / elapsed_seconds).
-
 // The line `evoctl watch` prints when a job's state is new to it: "job-000001 running", "job-000001
 // resumed" (running again after a pause), "job-000001 queued: waiting for a run slot"; empty when the
 // state is the one seen before.

@@ -322,14 +322,13 @@ Expected<Backend> resolve_backend(const JobModel& m, bool have_device) {
 Expected<std::unique_ptr<Engine>> make_engine(const JobModel& m, const LaunchShape& shape, HostEvaluator* evaluator) {
   auto backend = resolve_backend(m, cuda_device_available());
   if (!backend) return backend.status();
-  if (is_robot_task(m.kind)) {
-    if (evaluator == nullptr) {
-      return Status{StatusCode::kFailedPrecondition,
-                    "the " + m.spec.task + " task needs a physics evaluator (server/sim)"};
-    }
-    return make_cpu_engine(m, evaluator);
+  if (is_robot_task(m.kind) && evaluator == nullptr) {
+    return Status{StatusCode::kFailedPrecondition,
+                  "the " + m.spec.task + " task needs a physics evaluator (server/sim)"};
   }
-  return *backend == Backend::kCuda ? make_cuda_engine(m, shape) : make_cpu_engine(m, nullptr);
+  // resolve_backend puts robot tasks on the CPU, where the evaluator runs them
+  if (*backend == Backend::kCuda) return make_cuda_engine(m, shape);
+  return make_cpu_engine(m, is_robot_task(m.kind) ? evaluator : nullptr);
 }
 
 }  // namespace evo::es
