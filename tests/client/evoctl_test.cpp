@@ -373,8 +373,15 @@ TEST(History, TableRowsLineUpWithTheHeader) {
   v1::GenerationReport r;
   r.set_generation(3);
   r.set_best_ever(2.5f);
-  EXPECT_EQ(history_table_row(r).size(), history_table_header().size());
-  EXPECT_NE(history_table_header().find("best_ever"), std::string::npos);
+  r.set_evaluations(400);
+  const std::string header = history_table_header();
+  const std::string row = history_table_row(r);
+  EXPECT_EQ(row.size(), header.size());
+  // each value ends where its column's name ends (right-aligned columns)
+  const auto column_end = [&](const std::string& name) { return header.find(name) + name.size(); };
+  EXPECT_EQ(row.substr(column_end("generation") - 1, 1), "3") << row;
+  EXPECT_EQ(row.substr(column_end("evaluations") - 3, 3), "400") << row;
+  EXPECT_EQ(row.substr(column_end("best_ever") - 3, 3), "2.5") << row;
 }
 
 // --- progress ---

@@ -374,7 +374,8 @@ TEST_F(Evod, EvoctlWatchReconnectsAcrossAKilledServerAndMissesNothing) {
                                     .c_str(),
                                 "r");
   ASSERT_NE(watch_pipe, nullptr);
-  wait_for(*first, id, [](const v1::Job& j) { return j.generation() >= 40; });
+  const v1::Job before = wait_for(*first, id, [](const v1::Job& j) { return j.generation() >= 40; });
+  ASSERT_FALSE(is_final(before)) << "the job ended before evod could be killed: make it longer";
   first->kill_now();
   first.reset();
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // the watch sees the stream break
