@@ -84,6 +84,86 @@ void goal_sensors(const RobotWorld& world, double x, double y, float* out) {
   out[2] = static_cast<float>(std::sqrt(dx * dx + dy * dy));
 }
 
+Status Episode::read_inputs(const RobotWorld& world, std::span<float> sensors) const {
+  const std::size_t robot = sensors.size() - (goal_ ? kGoalSensors : 0);
+  EVO_RETURN_IF_ERROR(world.read_sensors(sensors.first(robot)));
+  if (goal_) goal_sensors(world, goal_x_, goal_y_, sensors.data() + robot);
+  return Status::ok();
+}
+
+Status Episode::begin(RobotWorld& world, const WalkParams& p, const Destination* destination,
+                      std::span<float> sensors, const StepObserver& observe) {
+  params_ = p;
+  goal_ = destination != nullptr;
+  destination_ = goal_ ? *destination : Destination{};
+  running_ = fell_ = blew_up_ = false;
+  if (goal_ && sensors.size() < static_cast<std::size_t>(kGoalSensors)) {
+    return invalid_argument("elman inputs = " + std::to_string(sensors.size()) + " leaves no room for the " +
+                            std::to_string(kGoalSensors) + " goal sensors");
+  }
+  // initial pose at rest; its reading is the first control step's inputs (reading changes nothing)
+  world.reset();
+  start_ = world.torso_position();
+  goal_x_ = start_.x + destination_.x;
+  goal_y_ = start_.y + destination_.y;
+  if (Status s = read_inputs(world, sensors); !s.is_ok()) {
+    return invalid_argument("elman inputs = " + std::to_string(sensors.size()) + " does not match the robot" +
+                            (goal_ ? " and the goal sensors: " : ": ") + s.message());
+  }
+  if (observe) observe(world);
+  fall_height_ = p.fall_height_fraction * start_.z;
+  total_ = std::llround(p.seconds / world.params().dt);
+  running_ = total_ > 0;
+  return Status::ok();
+}
+
+Status Episode::advance(RobotWorld& world, std::span<const float> actions, std::span<float> sensors,
+                        const Perturbation* kick, const StepObserver& observe) {
+  if (!running_) return internal_error("Episode::advance: the episode is over");
+  EVO_RETURN_IF_ERROR(world.apply_actions(actions));
+  for (int k = 0; k < params_.control_every && world.step_count() < total_; ++k) {
+    EVO_RETURN_IF_ERROR(world.step());
+    if (kick != nullptr && world.step_count() == kick->after_step) {
+      world.set_body_velocity(kick->body, kick->linear, kick->angular);
+    }
+    if (observe) observe(world);
+    // a blow-up is data: worst fitness, and the pool counts it
+    if (!world.finite()) {
+      blew_up_ = true;
+      break;
+    }
+    if (world.torso_position().z < fall_height_) {
+      fell_ = true;
+      break;
+    }
+  }
+  running_ = !blew_up_ && !fell_ && world.step_count() < total_;
+  return running_ ? read_inputs(world, sensors) : Status::ok();
+}
+
+EpisodeResult Episode::result(const RobotWorld& world) const {
+  // forward progress only: walking sideways or backwards earns nothing
+  EpisodeResult r;
+  r.fell = fell_;
+  r.blew_up = blew_up_;
+  r.steps = world.step_count();
+  r.seconds = world.time();
+  if (blew_up_) {
+    r.distance = std::numeric_limits<double>::quiet_NaN();
+    r.fitness = std::numeric_limits<float>::quiet_NaN();
+    return r;
+  }
+  const Vec3 end = world.torso_position();
+  r.distance = end.x - start_.x;
+  r.fitness = static_cast<float>(r.distance);
+  if (goal_) {
+    const double d0 = std::sqrt(destination_.x * destination_.x + destination_.y * destination_.y);
+    r.goal_distance = std::sqrt((goal_x_ - end.x) * (goal_x_ - end.x) + (goal_y_ - end.y) * (goal_y_ - end.y));
+    r.fitness = static_cast<float>((d0 - r.goal_distance) / d0);
+  }
+  return r;
+}
+
 Expected<EpisodeResult> run_walk_episode(RobotWorld& world, const ElmanShape& net, const float* genome,
                                          const WalkParams& p, EpisodeScratch& scratch, const Destination* destination,
                                          const Perturbation* kick, const StepObserver& observe) {
@@ -101,72 +181,17 @@ Expected<EpisodeResult> run_walk_episode(RobotWorld& world, const ElmanShape& ne
     return invalid_argument("perturbation body = " + std::to_string(kick->body) + " is out of range: the robot has " +
                             std::to_string(world.body_count()) + " bodies");
   }
-  const int goal_inputs = destination != nullptr ? kGoalSensors : 0;
-  if (net.inputs < goal_inputs) {
-    return invalid_argument("elman inputs = " + std::to_string(net.inputs) + " leaves no room for the " +
-                            std::to_string(kGoalSensors) + " goal sensors");
-  }
   scratch.resize(net);
-  const std::span<float> robot_sensors = std::span(scratch.sensors).first(scratch.sensors.size() - goal_inputs);
-
-  // initial pose at rest, empty context; the first reading checks that the inputs fit the sensors
-  world.reset();
+  // an empty context, then per control step: sensors -> one Elman step -> actions
   std::fill(scratch.context.begin(), scratch.context.end(), 0.0f);
-  if (Status s = world.read_sensors(robot_sensors); !s.is_ok()) {
-    return invalid_argument("elman inputs = " + std::to_string(net.inputs) + " does not match the robot" +
-                            (goal_inputs ? " and the goal sensors: " : ": ") + s.message());
+  Episode episode;
+  EVO_RETURN_IF_ERROR(episode.begin(world, p, destination, scratch.sensors, observe));
+  while (episode.running()) {
+    control::elman_step_robot(net, genome, scratch.sensors.data(), scratch.context.data(), scratch.hidden.data(),
+                              scratch.actions.data());
+    EVO_RETURN_IF_ERROR(episode.advance(world, scratch.actions, scratch.sensors, kick, observe));
   }
-  if (observe) observe(world);
-  const Vec3 start = world.torso_position();
-  // the goal task's destination, absolute
-  const double goal_x = destination ? start.x + destination->x : 0.0;
-  const double goal_y = destination ? start.y + destination->y : 0.0;
-  const double fall_height = p.fall_height_fraction * start.z;
-  const std::int64_t total = std::llround(p.seconds / world.params().dt);
-
-  EpisodeResult r;
-  for (std::int64_t i = 0; i < total; ++i) {
-    // a control step: sensors -> one Elman step -> actions, held for control_every physics steps
-    if (i % p.control_every == 0) {
-      EVO_RETURN_IF_ERROR(world.read_sensors(robot_sensors));
-      if (destination) goal_sensors(world, goal_x, goal_y, scratch.sensors.data() + robot_sensors.size());
-      control::elman_step_robot(net, genome, scratch.sensors.data(), scratch.context.data(), scratch.hidden.data(),
-                                scratch.actions.data());
-      EVO_RETURN_IF_ERROR(world.apply_actions(scratch.actions));
-    }
-    EVO_RETURN_IF_ERROR(world.step());
-    if (kick != nullptr && world.step_count() == kick->after_step) {
-      world.set_body_velocity(kick->body, kick->linear, kick->angular);
-    }
-    if (observe) observe(world);
-    // a blow-up is data: worst fitness, and the pool counts it
-    if (!world.finite()) {
-      r.blew_up = true;
-      break;
-    }
-    if (world.torso_position().z < fall_height) {
-      r.fell = true;
-      break;
-    }
-  }
-
-  // forward progress only: walking sideways or backwards earns nothing
-  r.steps = world.step_count();
-  r.seconds = world.time();
-  if (r.blew_up) {
-    r.distance = std::numeric_limits<double>::quiet_NaN();
-    r.fitness = std::numeric_limits<float>::quiet_NaN();
-  } else {
-    const Vec3 end = world.torso_position();
-    r.distance = end.x - start.x;
-    r.fitness = static_cast<float>(r.distance);
-    if (destination) {
-      const double d0 = std::sqrt(destination->x * destination->x + destination->y * destination->y);
-      r.goal_distance = std::sqrt((goal_x - end.x) * (goal_x - end.x) + (goal_y - end.y) * (goal_y - end.y));
-      r.fitness = static_cast<float>((d0 - r.goal_distance) / d0);
-    }
-  }
-  return r;
+  return episode.result(world);
 }
 
 }  // namespace evo::sim

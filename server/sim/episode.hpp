@@ -14,6 +14,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <span>
 #include <vector>
 
 #include "evo/elman.hpp"
@@ -88,6 +89,54 @@ Expected<EpisodeResult> run_walk_episode(RobotWorld& world, const ElmanShape& ne
                                          const WalkParams& p, EpisodeScratch& scratch,
                                          const Destination* destination = nullptr, const Perturbation* kick = nullptr,
                                          const StepObserver& observe = {});
+
+// One episode as a sequence of control steps, for loops whose controller runs elsewhere (the
+// lockstep pool batches a shard's controllers on the GPU); run_walk_episode is this loop with the
+// Elman step inline, so that both give the same bits:
+//
+//   Episode e;
+//   e.begin(world, walk, destination, sensors);      // reset; the first control step's inputs
+//   while (e.running()) {
+//     controller(sensors) -> actions;                // the caller's Elman step
+//     e.advance(world, actions, sensors);            // control_every physics steps, next inputs
+//   }
+//   EpisodeResult r = e.result(world);
+//
+// The caller validates the params and the controller's fit to the robot (check_controller).
+class Episode {
+ public:
+  // Resets the world and reads the first control step's inputs: the robot's sensors, then the goal
+  // sensors toward `destination` (relative to the torso's start; nullptr: the walk task, whose
+  // inputs are the robot's sensors only). `sensors` holds exactly the controller's inputs.
+  Status begin(RobotWorld& world, const WalkParams& p, const Destination* destination, std::span<float> sensors,
+               const StepObserver& observe = {});
+
+  // Applies the actions and steps the physics control_every times, or until the time limit, a
+  // fall or a blow-up ends the episode; while it still runs, reads the next inputs into `sensors`.
+  Status advance(RobotWorld& world, std::span<const float> actions, std::span<float> sensors,
+                 const Perturbation* kick = nullptr, const StepObserver& observe = {});
+
+  // Whether another control step is due.
+  bool running() const { return running_; }
+
+  // The outcome so far (final once running() is false).
+  EpisodeResult result(const RobotWorld& world) const;
+
+ private:
+  Status read_inputs(const RobotWorld& world, std::span<float> sensors) const;
+
+  WalkParams params_;
+  bool goal_ = false;
+  Destination destination_{};  // relative to the start
+  Vec3 start_;                 // the torso's initial position
+  double goal_x_ = 0.0;        // the destination, absolute, m
+  double goal_y_ = 0.0;
+  double fall_height_ = 0.0;  // m
+  std::int64_t total_ = 0;    // physics steps of the time limit
+  bool running_ = false;
+  bool fell_ = false;
+  bool blew_up_ = false;
+};
 
 // An individual's fitness over its trials: their mean, summed in trial order (NaN if any is NaN).
 float mean_over_trials(const float* trial_fitness, int trials);
