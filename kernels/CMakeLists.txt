@@ -2,6 +2,7 @@
 # engines that run them.
 add_library(evo_kernels STATIC
   control/elman_ref.cpp
+  control/shard_controller.cpp
   es/breed_ref.cpp
   es/checkpoint.cpp
   es/engine.cpp
@@ -14,6 +15,7 @@ target_link_libraries(evo_kernels PUBLIC evo_common)
 if(EVO_HAVE_CUDA)
   target_sources(evo_kernels PRIVATE
     control/elman.cu
+    control/shard_controller.cu
     es/breed.cu
     es/engine_cuda.cu
     es/replace.cu
@@ -22,5 +24,6 @@ if(EVO_HAVE_CUDA)
   target_compile_definitions(evo_kernels PUBLIC EVO_HAVE_CUDA=1)
   target_link_libraries(evo_kernels PUBLIC CUDA::cudart_static)
 else()
-  target_sources(evo_kernels PRIVATE es/engine_no_cuda.cpp gpu/device_info_no_cuda.cpp)
+  target_sources(evo_kernels PRIVATE control/shard_controller_no_cuda.cpp es/engine_no_cuda.cpp
+    gpu/device_info_no_cuda.cpp)
 endif()

@@ -51,9 +51,10 @@ struct EsParams {
 
 // Where the controllers of a robot task run; results are the same bits either way.
 enum class Placement {
-  kAuto,  // picked per job (this version: always the CPU, the only placement it has)
+  kAuto,  // the CPU on the CPU backend; on CUDA, the GPU where the Elman step would cost the workers
+          // a measured share of their physics time (docs/PHYSICS.md, "Placement")
   kCpu,   // inside the physics workers, one Elman step per robot per control step
-  kGpu,   // batched on the device for all robots of a shard (the batched GPU loop; not in this version)
+  kGpu,   // batched on the device for all robots of a shard, in lockstep with the workers (CUDA backend)
 };
 
 // The walk task: an Elman controller drives a robot; fitness is the forward distance.

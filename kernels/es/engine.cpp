@@ -222,7 +222,7 @@ namespace {
 // The reference backend: every operator's _ref function on host memory.
 class CpuEngine final : public Engine {
  public:
-  CpuEngine(const JobModel& m, const EsConstants& c, HostEvaluator* evaluator)
+  CpuEngine(const JobModel& m, const EsConstants& c, TaskEvaluator* evaluator)
       : m_(m), c_(c), state_(c), threads_(resolve_threads(m.threads)), evaluator_(evaluator) {}
 
   const char* backend() const override { return "cpu"; }
@@ -271,7 +271,7 @@ class CpuEngine final : public Engine {
   EsConstants c_;
   HostState state_;
   int threads_;
-  HostEvaluator* evaluator_;  // null: the analytic task
+  TaskEvaluator* evaluator_;  // null: the analytic task
   std::int64_t generation_ = 0;
 };
 
@@ -283,7 +283,7 @@ std::uint64_t cpu_state_limit_bytes() {
   return pages > 0 && page > 0 ? static_cast<std::uint64_t>(pages) * static_cast<std::uint64_t>(page) / 2 : 0;
 }
 
-Expected<std::unique_ptr<Engine>> make_cpu_engine(const JobModel& m, HostEvaluator* evaluator) {
+Expected<std::unique_ptr<Engine>> make_cpu_engine(const JobModel& m, TaskEvaluator* evaluator) {
   const EsConstants c = es_constants(m);
   const std::uint64_t need = state_bytes(c);
   const std::uint64_t limit = cpu_state_limit_bytes();
@@ -298,37 +298,35 @@ Expected<std::unique_ptr<Engine>> make_cpu_engine(const JobModel& m, HostEvaluat
 
 Expected<Backend> resolve_backend(const JobModel& m, bool have_device) {
   const auto refuse = [](std::string message) { return Status{StatusCode::kFailedPrecondition, std::move(message)}; };
-  if (is_robot_task(m.kind)) {
-    if (m.spec.walk.placement == Placement::kGpu) {
-      return refuse(
-          "walk.placement = \"gpu\" is not available in this version (the batched GPU controller loop is still to "
-          "come): use placement \"cpu\" or \"auto\"; results are the same");
-    }
-    if (m.backend == Backend::kCuda) {
-      return refuse("backend = \"cuda\" is not available for task = \"" + m.spec.task +
-                    "\" in this version (the batched GPU controller loop is still to come): use backend \"cpu\" "
-                    "or \"auto\"");
-    }
-    return Backend::kCpu;
+  const bool gpu_controllers = is_robot_task(m.kind) && m.spec.walk.placement == Placement::kGpu;
+  if (gpu_controllers && m.backend == Backend::kCpu) {
+    return refuse(
+        "walk.placement = \"gpu\" runs the controllers beside the population in device memory, but backend = "
+        "\"cpu\" keeps it on the host: use backend \"cuda\" or \"auto\", or placement \"cpu\" or \"auto\"");
   }
-  if (m.backend == Backend::kCuda && !have_device) {
-    return refuse("backend = \"cuda\", but this machine has no usable CUDA device (backends of this build: " +
-                  compiled_backends() + "): use backend \"cpu\" or \"auto\"");
+  if ((m.backend == Backend::kCuda || gpu_controllers) && !have_device) {
+    return refuse(std::string(m.backend == Backend::kCuda ? "backend = \"cuda\"" : "walk.placement = \"gpu\"") +
+                  ", but this machine has no usable CUDA device (backends of this build: " + compiled_backends() +
+                  "): use " + (m.backend == Backend::kCuda ? "backend" : "placement") + " \"cpu\" or \"auto\"");
   }
   if (m.backend == Backend::kAuto) return have_device ? Backend::kCuda : Backend::kCpu;
   return m.backend;
 }
 
-Expected<std::unique_ptr<Engine>> make_engine(const JobModel& m, const LaunchShape& shape, HostEvaluator* evaluator) {
+Expected<std::unique_ptr<Engine>> make_engine(const JobModel& m, const LaunchShape& shape, TaskEvaluator* evaluator) {
   auto backend = resolve_backend(m, cuda_device_available());
   if (!backend) return backend.status();
   if (is_robot_task(m.kind) && evaluator == nullptr) {
     return Status{StatusCode::kFailedPrecondition,
                   "the " + m.spec.task + " task needs a physics evaluator (server/sim)"};
   }
-  // resolve_backend puts robot tasks on the CPU, where the evaluator runs them
-  if (*backend == Backend::kCuda) return make_cuda_engine(m, shape);
-  return make_cpu_engine(m, is_robot_task(m.kind) ? evaluator : nullptr);
+  TaskEvaluator* robots = is_robot_task(m.kind) ? evaluator : nullptr;
+  if (*backend == Backend::kCuda) return make_cuda_engine(m, shape, robots);
+  if (robots != nullptr && robots->reads_device_genomes()) {
+    return Status{StatusCode::kFailedPrecondition,
+                  "the CPU backend holds the genomes on the host, but the evaluator reads them on the device"};
+  }
+  return make_cpu_engine(m, robots);
 }
 
 }  // namespace evo::es

@@ -47,12 +47,15 @@ struct Snapshot {
   std::vector<float> spare_genes;        // [spare x L], row spare_slot[i] at i * L
 };
 
-// Evaluates genomes held in host memory for a task this library does not know (the
-// physics of the walk task lives in server/sim). Must write every fitness; NaN ranks last.
-class HostEvaluator {
+// Evaluates genomes for a task this library does not know (the robot tasks of server/sim).
+class TaskEvaluator {
  public:
-  virtual ~HostEvaluator() = default;
-  // fitness[i] for genome batch.rows[i].
+  virtual ~TaskEvaluator() = default;
+  // Where evaluate() reads the genomes: false, host memory; true, the CUDA engine's device memory
+  // (the batched GPU controllers; only the CUDA backend offers it).
+  virtual bool reads_device_genomes() const = 0;
+  // fitness[i] (host memory) for genome batch.rows[i]; batch.genes and batch.rows are where
+  // reads_device_genomes() says, unchanged until it returns. Must write every fitness; NaN ranks last.
   virtual Status evaluate(const tasks::GenomeBatch& batch, float* fitness) = 0;
 };
 
@@ -90,14 +93,16 @@ class Engine {
 };
 
 // The backend a compiled job runs on, given whether a CUDA device is usable (auto: CUDA when
-// one is; robot tasks: the CPU), or why it cannot run here at all (FAILED_PRECONDITION).
+// one is), or why it cannot run here at all (FAILED_PRECONDITION): backend cuda or
+// walk.placement gpu without a device, placement gpu on the CPU backend.
 Expected<Backend> resolve_backend(const JobModel& m, bool have_device);
 
-// The engine for a compiled job on the backend it asks for (auto: CUDA when usable;
-// the walk task runs on the CPU backend, with `evaluator`, which must outlive the engine).
-// Refuses, naming the bytes needed and free, a job whose state does not fit.
+// The engine for a compiled job on the backend it asks for (auto: CUDA when usable). Robot
+// tasks need `evaluator`, which must outlive the engine; the CUDA engine copies the genomes to
+// the host for one that does not read them on the device. Refuses, naming the bytes needed and
+// free, a job whose state does not fit.
 Expected<std::unique_ptr<Engine>> make_engine(const JobModel& m, const LaunchShape& shape = {},
-                                              HostEvaluator* evaluator = nullptr);
+                                              TaskEvaluator* evaluator = nullptr);
 
 // The backends this build has, e.g. "cpu" or "cpu, cuda".
 std::string compiled_backends();
@@ -124,7 +129,8 @@ Status check_snapshot(const EsConstants& c, const Snapshot& s);
 void apply_snapshot(const EsConstants& c, const Snapshot& s, PopulationView& host);
 
 // Engines of each backend (make_engine picks one).
-Expected<std::unique_ptr<Engine>> make_cpu_engine(const JobModel& m, HostEvaluator* evaluator);
-Expected<std::unique_ptr<Engine>> make_cuda_engine(const JobModel& m, const LaunchShape& shape);
+Expected<std::unique_ptr<Engine>> make_cpu_engine(const JobModel& m, TaskEvaluator* evaluator);
+Expected<std::unique_ptr<Engine>> make_cuda_engine(const JobModel& m, const LaunchShape& shape,
+                                                   TaskEvaluator* evaluator);
 
 }  // namespace evo::es

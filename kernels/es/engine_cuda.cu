@@ -72,12 +72,16 @@ void lay_out(const EsConstants& c, Carver& carver, PopulationView& v, void*& scr
 
 class CudaEngine final : public Engine {
  public:
-  CudaEngine(const JobModel& m, const EsConstants& c, const LaunchShape& shape) : m_(m), c_(c), shape_(shape) {}
+  CudaEngine(const JobModel& m, const EsConstants& c, const LaunchShape& shape, TaskEvaluator* evaluator)
+      : m_(m), c_(c), shape_(shape), evaluator_(evaluator) {}
 
   ~CudaEngine() override {
     if (stream_) cudaStreamDestroy(stream_);
     if (arena_) cudaFree(arena_);
     if (h_stats_) cudaFreeHost(h_stats_);
+    if (h_fitness_) cudaFreeHost(h_fitness_);
+    if (h_rows_) cudaFreeHost(h_rows_);
+    if (h_genes_) cudaFreeHost(h_genes_);
     if (start_) cudaEventDestroy(start_);
     if (stop_) cudaEventDestroy(stop_);
   }
@@ -110,6 +114,15 @@ class CudaEngine final : public Engine {
     EVO_RETURN_IF_ERROR(prepare_replace_cuda(c_, replace_));
     EVO_CUDA_RETURN_IF_ERROR(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking));
     EVO_CUDA_RETURN_IF_ERROR(cudaMallocHost(&h_stats_, sizeof(GenerationStats)));
+    if (evaluator_ != nullptr) {
+      // the evaluator's fitness, and for one that reads host memory the genomes and their rows
+      const PopulationSizes s = population_sizes(c_);
+      EVO_CUDA_RETURN_IF_ERROR(cudaMallocHost(&h_fitness_, s.offspring * sizeof(float)));
+      if (!evaluator_->reads_device_genomes()) {
+        EVO_CUDA_RETURN_IF_ERROR(cudaMallocHost(&h_rows_, s.offspring * sizeof(std::int32_t)));
+        EVO_CUDA_RETURN_IF_ERROR(cudaMallocHost(&h_genes_, s.genes * sizeof(float)));
+      }
+    }
     EVO_CUDA_RETURN_IF_ERROR(cudaEventCreate(&start_));
     EVO_CUDA_RETURN_IF_ERROR(cudaEventCreate(&stop_));
     EVO_CUDA_RETURN_IF_ERROR(cudaMemsetAsync(arena_, 0, counter.used(), stream_));
@@ -197,6 +210,7 @@ class CudaEngine final : public Engine {
  private:
   Status evaluate_rows(int count) {
     const tasks::GenomeBatch batch{view_.genes, c_.row_stride, c_.length, view_.offspring_slot, count};
+    if (evaluator_ != nullptr) return evaluate_with(batch);
     if (shape_.evaluate_warps == 0) {
       auto launch = [&](int warps) {
         return tasks::evaluate_analytic_cuda(m_.task, batch, view_.offspring_fitness, stream_, warps);
@@ -205,6 +219,28 @@ class CudaEngine final : public Engine {
           tune("evaluate warps", kEvaluateCandidates, kEvaluateCandidates[4], launch, shape_.evaluate_warps));
     }
     return tasks::evaluate_analytic_cuda(m_.task, batch, view_.offspring_fitness, stream_, shape_.evaluate_warps);
+  }
+
+  // A robot task: the evaluator reads the genomes on the device, or host copies of them (then
+  // the whole genome matrix and the rows cross the bus once per generation); the fitness comes
+  // back from the host.
+  Status evaluate_with(const tasks::GenomeBatch& device_batch) {
+    tasks::GenomeBatch batch = device_batch;
+    if (!evaluator_->reads_device_genomes()) {
+      const PopulationSizes s = population_sizes(c_);
+      EVO_CUDA_RETURN_IF_ERROR(
+          cudaMemcpyAsync(h_genes_, view_.genes, s.genes * sizeof(float), cudaMemcpyDeviceToHost, stream_));
+      EVO_CUDA_RETURN_IF_ERROR(cudaMemcpyAsync(h_rows_, view_.offspring_slot, batch.count * sizeof(std::int32_t),
+                                               cudaMemcpyDeviceToHost, stream_));
+      batch.genes = h_genes_;
+      batch.rows = h_rows_;
+    }
+    // breeding is done before the evaluator reads the genomes
+    EVO_CUDA_RETURN_IF_ERROR(cudaStreamSynchronize(stream_));
+    EVO_RETURN_IF_ERROR(evaluator_->evaluate(batch, h_fitness_));
+    EVO_CUDA_RETURN_IF_ERROR(cudaMemcpyAsync(view_.offspring_fitness, h_fitness_, batch.count * sizeof(float),
+                                             cudaMemcpyHostToDevice, stream_));
+    return Status::ok();
   }
 
   // Times each candidate shape up to `largest` (one warm-up, then kTuneRepeats launches)
@@ -254,13 +290,18 @@ class CudaEngine final : public Engine {
   cudaEvent_t start_ = nullptr;
   cudaEvent_t stop_ = nullptr;
   GenerationStats* h_stats_ = nullptr;  // pinned
+  TaskEvaluator* evaluator_;             // null: the analytic task
+  float* h_fitness_ = nullptr;           // pinned [offspring], with an evaluator
+  std::int32_t* h_rows_ = nullptr;       // pinned [offspring], with a host-memory evaluator
+  float* h_genes_ = nullptr;             // pinned [genes], with a host-memory evaluator
   std::int64_t generation_ = 0;
 };
 
 }  // namespace
 
-Expected<std::unique_ptr<Engine>> make_cuda_engine(const JobModel& m, const LaunchShape& shape) {
-  auto engine = std::make_unique<CudaEngine>(m, es_constants(m), shape);
+Expected<std::unique_ptr<Engine>> make_cuda_engine(const JobModel& m, const LaunchShape& shape,
+                                                   TaskEvaluator* evaluator) {
+  auto engine = std::make_unique<CudaEngine>(m, es_constants(m), shape, evaluator);
   EVO_RETURN_IF_ERROR(engine->allocate());
   return std::unique_ptr<Engine>(std::move(engine));
 }

@@ -3,7 +3,7 @@
 
 namespace evo::es {
 
-Expected<std::unique_ptr<Engine>> make_cuda_engine(const JobModel&, const LaunchShape&) {
+Expected<std::unique_ptr<Engine>> make_cuda_engine(const JobModel&, const LaunchShape&, TaskEvaluator*) {
   return unavailable("backend = cuda, but this build of evo has no CUDA backend (configure with -DEVO_CUDA=ON)");
 }
 

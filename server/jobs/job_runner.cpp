@@ -39,14 +39,17 @@ const char* budget_reached(const JobModel& m, const es::GenerationStats& stats, 
 
 Expected<RunResult> run_job(const RunSetup& setup, RunHooks& hooks) {
   const JobModel& m = setup.model;
+  JobModel run_model = m;
+  run_model.threads = setup.threads;
   std::unique_ptr<sim::WalkEvaluator> walk;
   if (is_robot_task(m.kind)) {
-    auto created = sim::WalkEvaluator::create(m, setup.threads);
+    // the controllers' placement depends on the backend the engine will run on
+    auto backend = es::resolve_backend(run_model, es::cuda_device_available());
+    if (!backend) return backend.status();
+    auto created = sim::WalkEvaluator::create(m, setup.threads, *backend);
     if (!created) return created.status();
     walk = std::move(*created);
   }
-  JobModel run_model = m;
-  run_model.threads = setup.threads;
   auto made = es::make_engine(run_model, {}, walk.get());
   if (!made) return made.status();
   es::Engine& engine = **made;
@@ -80,6 +83,8 @@ Expected<RunResult> run_job(const RunSetup& setup, RunHooks& hooks) {
     report.set_falls(after.falls - before.falls);
     report.set_blow_ups(after.blow_ups - before.blow_ups);
     report.set_physics_steps(after.steps - before.steps);
+    report.set_controller_seconds(after.controller_seconds - before.controller_seconds);
+    report.set_transfer_seconds(after.transfer_seconds - before.transfer_seconds);
   };
 
   // the wall-time limit is judged on the reports' own clock, so the record shows why the job stopped

@@ -1,34 +1,120 @@
 #include "sim/walk_task.hpp"
 
+#include <chrono>
+#include <cstdio>
+#include <optional>
 #include <utility>
+#include <vector>
 
+#include "control/elman.hpp"
+#include "es/population.hpp"
+#include "evo/log.hpp"
 #include "evo/parallel.hpp"
 
 namespace evo::sim {
+namespace {
 
-WalkEvaluator::WalkEvaluator(const JobModel& m, std::unique_ptr<WorkerPool> pool)
+using Clock = std::chrono::steady_clock;
+
+// Microseconds per call of `body`, repeated until at least `budget_us` have passed.
+template <class Body>
+double time_per_call_us(double budget_us, Body body) {
+  const Clock::time_point t0 = Clock::now();
+  std::int64_t calls = 0;
+  double elapsed = 0.0;
+  do {
+    body();
+    ++calls;
+    elapsed = std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
+  } while (elapsed < budget_us);
+  return elapsed / static_cast<double>(calls);
+}
+
+}  // namespace
+
+Expected<PlacementChoice> choose_placement(const JobModel& m, Backend backend) {
+  PlacementChoice choice;
+  if (m.spec.walk.placement != Placement::kAuto || backend == Backend::kCpu) {
+    choice.placement = m.spec.walk.placement == Placement::kAuto ? Placement::kCpu : m.spec.walk.placement;
+    return choice;
+  }
+  if (!m.robot) return invalid_argument("task = \"" + m.spec.task + "\" is not a robot task (walk, goal)");
+  // a standing robot's physics step, and one Elman step of the job's network, on this thread
+  EVO_RETURN_IF_ERROR(init_ode_process());
+  std::optional<ThreadPhysics> physics;
+  if (ThreadPhysics::current() == nullptr) {
+    physics.emplace();
+    EVO_RETURN_IF_ERROR(physics->status());
+  }
+  auto world = RobotWorld::create(*m.robot, PhysicsParams{});
+  if (!world) return world.status();
+  const std::vector<float> zero_actions(static_cast<std::size_t>(world->dof()), 0.0f);
+  EVO_RETURN_IF_ERROR(world->apply_actions(zero_actions));
+  Status stepped;
+  const double step_us = time_per_call_us(2000.0, [&] {
+    if (world->step_count() >= 200) world->reset();
+    if (stepped.is_ok()) stepped = world->step();
+  });
+  EVO_RETURN_IF_ERROR(stepped);
+  const ElmanShape& net = m.controller;
+  const std::vector<float> genome(static_cast<std::size_t>(net.genome_length()), 0.01f);
+  std::vector<float> sensors(static_cast<std::size_t>(net.inputs), 0.5f), context(static_cast<std::size_t>(net.hidden)),
+      hidden(context.size()), actions(static_cast<std::size_t>(net.outputs));
+  choice.controller_us = time_per_call_us(2000.0, [&] {
+    control::elman_step_robot(net, genome.data(), sensors.data(), context.data(), hidden.data(), actions.data());
+  });
+  choice.physics_us = step_us * m.spec.walk.control_every;
+  choice.placement =
+      choice.controller_us >= kGpuControllerShare * choice.physics_us ? Placement::kGpu : Placement::kCpu;
+  char line[160];
+  std::snprintf(line, sizeof line, "placement auto: %s (an Elman step %.1f us, a control step's physics %.1f us)",
+                placement_name(choice.placement), choice.controller_us, choice.physics_us);
+  log_info(line);
+  return choice;
+}
+
+WalkEvaluator::WalkEvaluator(const JobModel& m, Placement placement)
     : net_(m.controller),
       walk_{m.spec.walk.seconds, m.spec.walk.control_every, m.spec.walk.fall_height_fraction},
       destinations_(m.destinations),
-      pool_(std::move(pool)) {}
+      placement_(placement) {}
 
-Expected<std::unique_ptr<WalkEvaluator>> WalkEvaluator::create(const JobModel& m, int threads) {
+Expected<std::unique_ptr<WalkEvaluator>> WalkEvaluator::create(const JobModel& m, int threads, Backend backend) {
   if (!is_robot_task(m.kind) || !m.robot) {
     return invalid_argument("task = \"" + m.spec.task + "\" is not a robot task (walk, goal)");
   }
-  auto pool = WorkerPool::create(*m.robot, PhysicsParams{}, resolve_threads(threads));
-  if (!pool) return pool.status();
-  return std::unique_ptr<WalkEvaluator>(new WalkEvaluator(m, std::move(*pool)));
+  auto choice = choose_placement(m, backend);
+  if (!choice) return choice.status();
+  std::unique_ptr<WalkEvaluator> e(new WalkEvaluator(m, choice->placement));
+  const int workers = resolve_threads(threads);
+  if (e->placement_ == Placement::kCpu) {
+    auto pool = WorkerPool::create(*m.robot, PhysicsParams{}, workers);
+    if (!pool) return pool.status();
+    e->pool_ = std::move(*pool);
+    return e;
+  }
+  // every robot of the largest evaluation (mu at generation 0, lambda after) has a controller
+  const es::EsConstants c = es::es_constants(m);
+  const int trials = m.destinations.empty() ? 1 : static_cast<int>(m.destinations.size());
+  auto controllers = control::make_cuda_shard_controller(m.controller, std::max(c.mu, c.lambda) * trials,
+                                                         kControllerShards);
+  if (!controllers) return controllers.status();
+  auto lockstep = LockstepPool::create(*m.robot, PhysicsParams{}, workers);
+  if (!lockstep) return lockstep.status();
+  e->controllers_ = std::move(*controllers);
+  e->lockstep_ = std::move(*lockstep);
+  return e;
 }
 
 Status WalkEvaluator::evaluate(const tasks::GenomeBatch& batch, float* fitness) {
   EpisodeStats stats;
-  EVO_RETURN_IF_ERROR(pool_->evaluate(net_, batch.genes, batch.row_stride, batch.rows, batch.count, walk_, fitness,
-                                      &stats, destinations_));
-  totals_.episodes += stats.episodes;
-  totals_.falls += stats.falls;
-  totals_.blow_ups += stats.blow_ups;
-  totals_.steps += stats.steps;
+  if (placement_ == Placement::kGpu) {
+    EVO_RETURN_IF_ERROR(lockstep_->evaluate(*controllers_, batch, walk_, fitness, &stats, destinations_));
+  } else {
+    EVO_RETURN_IF_ERROR(pool_->evaluate(net_, batch.genes, batch.row_stride, batch.rows, batch.count, walk_, fitness,
+                                        &stats, destinations_));
+  }
+  totals_ += stats;
   return Status::ok();
 }
 

@@ -1,35 +1,63 @@
-// The robot tasks (walk, goal) as the ES engine sees them: a HostEvaluator that runs each
-// genome's episodes on a worker pool of ODE threads.
+// The robot tasks (walk, goal) as the ES engine sees them: a TaskEvaluator that runs each
+// genome's episodes on ODE worker threads, with the controllers where walk.placement says: inside
+// the workers (cpu), or batched on the GPU in lockstep with them (gpu; docs/PHYSICS.md).
 #pragma once
 
 #include <memory>
 
+#include "control/shard_controller.hpp"
 #include "es/engine.hpp"
 #include "evo/job_spec.hpp"
 #include "sim/episode.hpp"
+#include "sim/lockstep_pool.hpp"
 #include "sim/worker_pool.hpp"
 
 namespace evo::sim {
 
+// Shard slots of the GPU controller loop: one shard's controllers run while the workers step the other.
+inline constexpr int kControllerShards = 2;
+// placement auto picks the GPU when one Elman step costs a worker at least this share of the
+// physics time of a control step (docs/PHYSICS.md, "Placement").
+inline constexpr double kGpuControllerShare = 0.1;
+
+// What placement auto measured and chose.
+struct PlacementChoice {
+  Placement placement = Placement::kCpu;
+  double controller_us = 0.0;  // one Elman step on this thread, µs
+  double physics_us = 0.0;     // control_every physics steps of a standing robot on this thread, µs
+};
+
+// The placement of a robot job on `backend`: walk.placement when it is cpu or gpu; for auto, the
+// CPU on the CPU backend, and on CUDA the GPU when controller_us >= kGpuControllerShare x physics_us,
+// both timed here (the choice changes no result, only the speed).
+Expected<PlacementChoice> choose_placement(const JobModel& m, Backend backend);
+
 // Evaluates controllers of a walk job (fitness: forward distance walked) or a goal job (mean
 // fraction of the distance to each destination closed); NaN on a blow-up.
-class WalkEvaluator final : public es::HostEvaluator {
+class WalkEvaluator final : public es::TaskEvaluator {
  public:
-  // A pool of `threads` workers (0: one per core) for the job's robot and episode settings.
-  static Expected<std::unique_ptr<WalkEvaluator>> create(const JobModel& m, int threads);
+  // `threads` workers (0: one per core) for the job's robot and episode settings, the controllers
+  // placed by choose_placement for `backend` (the engine's, resolved).
+  static Expected<std::unique_ptr<WalkEvaluator>> create(const JobModel& m, int threads, Backend backend);
 
+  bool reads_device_genomes() const override { return placement_ == Placement::kGpu; }
   Status evaluate(const tasks::GenomeBatch& batch, float* fitness) override;
 
+  // Where the controllers run: kCpu or kGpu.
+  Placement placement() const { return placement_; }
   // Episodes, falls, blow-ups and physics steps over every evaluation so far.
   const EpisodeStats& totals() const { return totals_; }
 
  private:
-  WalkEvaluator(const JobModel& m, std::unique_ptr<WorkerPool> pool);
+  WalkEvaluator(const JobModel& m, Placement placement);
 
   ElmanShape net_;
   WalkParams walk_;
   std::vector<Destination> destinations_;  // goal task: one per trial; empty for walk
-  std::unique_ptr<WorkerPool> pool_;
+  Placement placement_;
+  std::unique_ptr<WorkerPool> pool_;                       // kCpu
+  std::unique_ptr<LockstepPool> lockstep_;                 // kGpu
+  std::unique_ptr<control::ShardController> controllers_;  // kGpu
   EpisodeStats totals_;
 };
 

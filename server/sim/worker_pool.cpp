@@ -10,14 +10,18 @@ namespace evo::sim {
 
 WorkerPool::WorkerPool(const RobotModel& model, const PhysicsParams& params) : model_(model), params_(params) {}
 
-Expected<std::unique_ptr<WorkerPool>> WorkerPool::create(const RobotModel& model, const PhysicsParams& params,
-                                                         int threads) {
+Status prepare_workers(const PhysicsParams& params, int threads) {
   if (threads < 1 || threads > kMaxWorkerThreads) {
     return invalid_argument("worker threads = " + std::to_string(threads) + " is out of range: must be in [1, " +
                             std::to_string(kMaxWorkerThreads) + "]");
   }
   EVO_RETURN_IF_ERROR(validate(params));
-  EVO_RETURN_IF_ERROR(init_ode_process());
+  return init_ode_process();
+}
+
+Expected<std::unique_ptr<WorkerPool>> WorkerPool::create(const RobotModel& model, const PhysicsParams& params,
+                                                         int threads) {
+  EVO_RETURN_IF_ERROR(prepare_workers(params, threads));
   std::unique_ptr<WorkerPool> pool(new WorkerPool(model, params));
 
   // start the workers; each builds its world on its own thread and reports back
@@ -75,10 +79,7 @@ void WorkerPool::worker_main(int index) {
     EpisodeStats local;
     if (world) run_batch(*world, scratch, local);
     lock.lock();
-    stats_.episodes += local.episodes;
-    stats_.falls += local.falls;
-    stats_.blow_ups += local.blow_ups;
-    stats_.steps += local.steps;
+    stats_ += local;
     if (--running_ == 0) done_.notify_all();
   }
 }

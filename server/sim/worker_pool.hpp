@@ -28,12 +28,29 @@ namespace evo::sim {
 // Limit of WorkerPool::create's thread count, quoted in error messages.
 inline constexpr int kMaxWorkerThreads = 1024;
 
+// The checks and set-up both pools make before starting their threads: threads in
+// [1, kMaxWorkerThreads], valid params, init_ode_process().
+Status prepare_workers(const PhysicsParams& params, int threads);
+
 // What one evaluate() call saw, summed over its episodes.
 struct EpisodeStats {
   std::int64_t episodes = 0;  // episodes run
   std::int64_t falls = 0;     // episodes ended by a fall
   std::int64_t blow_ups = 0;  // episodes ended by a non-finite world (the counted warning; fitness NaN)
   std::int64_t steps = 0;     // physics steps over all episodes
+  // the batched controllers of the lockstep pool (zero inside the workers), overlapping the physics, s
+  double controller_seconds = 0.0;  // Elman steps
+  double transfer_seconds = 0.0;    // sensor and action copies
+
+  EpisodeStats& operator+=(const EpisodeStats& o) {
+    episodes += o.episodes;
+    falls += o.falls;
+    blow_ups += o.blow_ups;
+    steps += o.steps;
+    controller_seconds += o.controller_seconds;
+    transfer_seconds += o.transfer_seconds;
+    return *this;
+  }
 };
 
 // Physics workers for one robot model and one set of physics params.

@@ -1,8 +1,11 @@
 # Benchmarks (run on the GPU machine; see docs/PERFORMANCE.md).
 
-# CPU physics: worker-pool scaling, steppers, controller share (no CUDA needed)
+# physics: worker-pool scaling, steppers, controller share (no CUDA needed); the GPU controller loop (CUDA)
 add_executable(physics_bench physics_bench.cpp)
 target_link_libraries(physics_bench PRIVATE evo_sim CLI11::CLI11 nlohmann_json::nlohmann_json)
+if(EVO_HAVE_CUDA)
+  target_link_libraries(physics_bench PRIVATE CUDA::cudart_static)  # part 4 uploads its genomes
+endif()
 
 # GPU benchmarks: built only with CUDA
 if(EVO_HAVE_CUDA)

@@ -12,7 +12,7 @@ status=0
 nvidia-smi --query-gpu=name,memory.total,driver_version,clocks.max.sm --format=csv | tee "$out/gpu.txt"
 # evod_test starts the packed evod (its CUDA job test skips where there is no device)
 export EVOD_PATH=$pack/bin/evod
-for t in kernels_cuda_test common_test kernels_test evod_test; do
+for t in kernels_cuda_test sim_cuda_test common_test kernels_test evod_test; do
   "$pack/bin/$t" >"$out/$t.log" 2>&1 || status=1
   echo "$t: $(grep -E '^\[  (PASSED|FAILED|SKIPPED)' "$out/$t.log" | tr '\n' ' ')"
 done

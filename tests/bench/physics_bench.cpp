@@ -1,7 +1,7 @@
 // The physics benchmarks of the CPU worker pool (docs/PHYSICS.md): no CUDA needed.
 //
 //   physics_bench [--robot humanoid] [--population 1000] [--seconds 5] [--threads 1,2,4,8,16]
-//                 [--one-thread-population N] [--json out.json]
+//                 [--one-thread-population N] [--parts scaling,steppers,share,loop] [--json out.json]
 //
 // 1. Scaling: robot-steps per second of WorkerPool::evaluate over a population of random Elman
 //    controllers (fixed seed, uniform weights in +-weight_scale) at each thread count, with the
@@ -14,9 +14,16 @@
 //    loop, recording the actions) and physics only (the recorded actions replayed: sensors, actions
 //    and steps without the Elman step), for hidden sizes 0, 16 and 64; the time the Elman step
 //    costs inside the workers is 1 - physics-only time / end-to-end time on identical steps.
+// 4. GPU controller loop (CUDA builds with a device): the lockstep pool with the batched GPU
+//    controllers over --loop-population episodes, against the physics only (3.'s replay of the
+//    same actions) on the same threads: the fraction of the physics-only throughput the whole loop
+//    keeps; its fitness must be the CPU placement's bits.
 //
 // Exit status: 0 when every determinism and replay check passed, 1 when one failed, 2 on an error.
 #include <CLI/CLI.hpp>
+#ifdef EVO_HAVE_CUDA
+#include <cuda_runtime.h>
+#endif
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -36,7 +43,10 @@
 #include "control/elman.hpp"
 #include "evo/elman.hpp"
 #include "evo/robot.hpp"
+#include "control/shard_controller.hpp"
 #include "sim/episode.hpp"
+#include "sim/lockstep_pool.hpp"
+#include "sim/walk_task.hpp"
 #include "sim/worker_pool.hpp"
 #include "sim/world.hpp"
 
@@ -233,10 +243,10 @@ struct OwnRun {
 };
 
 // Runs `count` episodes on `threads` threads of the bench's own. record (not null): the walk
-// task's loop of run_walk_episode, copied, writing each control step's actions to
-// record[episode]; replay: the same loop with the actions read from `actions` instead of the
-// Elman step (sensors are still read each control step, as a physics worker feeding a controller
-// elsewhere would). The wall time runs from the moment every thread has built its world.
+// task's Episode loop with the Elman step, as run_walk_episode runs it, writing each control
+// step's actions to record[episode]; replay: the same loop with the actions read from `actions`
+// instead of the Elman step (sensors are still read each control step, as a physics worker
+// feeding a controller elsewhere does). The wall time runs from the moment every thread has built its world.
 OwnRun own_run(const RobotModel& model, const PhysicsParams& params, int threads, const Genomes& g, int count,
                const WalkParams& walk, std::vector<std::vector<float>>* record,
                const std::vector<std::vector<float>>* replay) {
@@ -281,40 +291,25 @@ OwnRun own_run(const RobotModel& model, const PhysicsParams& params, int threads
         const float* genome = g.genome(e);
         float* rec = record ? (*record)[static_cast<std::size_t>(e)].data() : nullptr;
         const float* rep = replay ? (*replay)[static_cast<std::size_t>(e)].data() : nullptr;
-        w.reset();
         std::fill(scratch.context.begin(), scratch.context.end(), 0.0f);
-        (void)w.read_sensors(scratch.sensors);
-        const evo::Vec3 start = w.torso_position();
-        const double fall_height = walk.fall_height_fraction * start.z;
-        OwnEpisode r;
-        std::int64_t c = 0;
-        for (std::int64_t i = 0; i < total; ++i) {
-          if (i % walk.control_every == 0) {
-            (void)w.read_sensors(scratch.sensors);
-            if (rep != nullptr) {
-              std::memcpy(scratch.actions.data(), rep + c * net.outputs, sizeof(float) * net.outputs);
-            } else {
-              evo::control::elman_step_robot(net, genome, scratch.sensors.data(), scratch.context.data(),
-                                             scratch.hidden.data(), scratch.actions.data());
-              if (rec != nullptr)
-                std::memcpy(rec + c * net.outputs, scratch.actions.data(), sizeof(float) * net.outputs);
-            }
-            ++c;
-            (void)w.apply_actions(scratch.actions);
+        evo::sim::Episode episode;
+        check(episode.begin(w, walk, nullptr, scratch.sensors), "episode begin");
+        for (std::int64_t c = 0; episode.running(); ++c) {
+          if (rep != nullptr) {
+            std::memcpy(scratch.actions.data(), rep + c * net.outputs, sizeof(float) * net.outputs);
+          } else {
+            evo::control::elman_step_robot(net, genome, scratch.sensors.data(), scratch.context.data(),
+                                           scratch.hidden.data(), scratch.actions.data());
+            if (rec != nullptr) std::memcpy(rec + c * net.outputs, scratch.actions.data(), sizeof(float) * net.outputs);
           }
-          (void)w.step();
-          if (!w.finite()) {
-            r.blew_up = true;
-            break;
-          }
-          if (w.torso_position().z < fall_height) {
-            r.fell = true;
-            break;
-          }
+          check(episode.advance(w, scratch.actions, scratch.sensors), "episode advance");
         }
-        r.steps = w.step_count();
-        r.fitness =
-            r.blew_up ? std::numeric_limits<float>::quiet_NaN() : static_cast<float>(w.torso_position().x - start.x);
+        const evo::sim::EpisodeResult result = episode.result(w);
+        OwnEpisode r;
+        r.steps = result.steps;
+        r.fell = result.fell;
+        r.blew_up = result.blew_up;
+        r.fitness = result.fitness;
         run.episodes[static_cast<std::size_t>(e)] = r;
         my_steps += r.steps;
       }
@@ -365,6 +360,68 @@ double elman_us(const Genomes& g, int sensors, int calls) {
   const double s = seconds_since(t0);
   if (sink == 12345.678f) std::printf(" ");  // keep the loop
   return s / calls * 1e6;
+}
+
+// ---- the GPU controller loop --------------------------------------------------------------
+
+struct LoopRun {
+  bool ran = false;
+  std::string why_not;  // when it could not run (no CUDA build or no device)
+  double wall_s = 0.0;  // median over the repeats
+  std::vector<double> walls;
+  bool repeats_identical = true;
+  EpisodeStats stats;
+  std::vector<float> fitness;
+  double steps_per_s() const { return wall_s > 0.0 ? static_cast<double>(stats.steps) / wall_s : 0.0; }
+};
+
+// `repeats` evaluations of the genomes (uploaded to the device once) on a lockstep pool of
+// `threads` workers with the GPU controllers in evo::sim::kControllerShards shards.
+// (A build without CUDA uses only the shape and count, to say why it cannot run.)
+LoopRun gpu_loop_run([[maybe_unused]] const RobotModel& model, [[maybe_unused]] const PhysicsParams& params,
+                     [[maybe_unused]] int threads, const Genomes& g, int count, [[maybe_unused]] const WalkParams& walk,
+                     [[maybe_unused]] int repeats) {
+  LoopRun r;
+  auto controllers = evo::control::make_cuda_shard_controller(g.shape, count, evo::sim::kControllerShards);
+  if (!controllers) {
+    r.why_not = controllers.status().message();
+    return r;
+  }
+#ifdef EVO_HAVE_CUDA
+  float* d_genes = nullptr;
+  std::int32_t* d_rows = nullptr;
+  const std::size_t gene_bytes = g.genes.size() * sizeof(float);
+  const std::size_t row_bytes = static_cast<std::size_t>(count) * sizeof(std::int32_t);
+  if (cudaMalloc(&d_genes, gene_bytes) != cudaSuccess || cudaMalloc(&d_rows, row_bytes) != cudaSuccess ||
+      cudaMemcpy(d_genes, g.genes.data(), gene_bytes, cudaMemcpyHostToDevice) != cudaSuccess ||
+      cudaMemcpy(d_rows, g.rows.data(), row_bytes, cudaMemcpyHostToDevice) != cudaSuccess) {
+    fail("uploading the genomes to the device failed");
+  }
+  auto pool = evo::sim::LockstepPool::create(model, params, threads);
+  if (!pool) fail("LockstepPool::create: " + pool.status().message());
+  const evo::tasks::GenomeBatch batch{d_genes, static_cast<int>(g.stride), static_cast<int>(g.shape.genome_length()),
+                                      d_rows, count};
+  std::vector<float> fitness(static_cast<std::size_t>(count), 0.0f);
+  // one untimed evaluation builds the worlds
+  check((*pool)->evaluate(**controllers, batch, walk, fitness.data(), nullptr), "lockstep evaluate");
+  for (int k = 0; k < repeats; ++k) {
+    EpisodeStats stats;
+    const auto t0 = Clock::now();
+    check((*pool)->evaluate(**controllers, batch, walk, fitness.data(), &stats), "lockstep evaluate");
+    r.walls.push_back(seconds_since(t0));
+    if (k == 0) {
+      r.fitness = fitness;
+      r.stats = stats;
+    } else if (!same_bits(fitness.data(), r.fitness.data(), fitness.size()) || stats.steps != r.stats.steps) {
+      r.repeats_identical = false;
+    }
+  }
+  r.wall_s = median(r.walls);
+  r.ran = true;
+  cudaFree(d_genes);
+  cudaFree(d_rows);
+#endif
+  return r;
 }
 
 // ---- zero-action stance -------------------------------------------------------------------
@@ -434,8 +491,10 @@ int main(int argc, char** argv) {
   std::string share_text = "0,16,64";
   int share_population = 256;
   int share_threads = 0;
+  std::string loop_text = "16,64,1024";
+  int loop_population = 1000;
   int repeats = 1;
-  std::string parts_text = "scaling,steppers,share";
+  std::string parts_text = "scaling,steppers,share,loop";
   std::string json_path;
   app.add_option("--robot", robot_name, "built-in robot: humanoid or quadruped")->capture_default_str();
   app.add_option("--population", population, "random controllers of the scaling curve")->capture_default_str();
@@ -455,9 +514,12 @@ int main(int argc, char** argv) {
   app.add_option("--share-population", share_population, "episodes per hidden size")->capture_default_str();
   app.add_option("--share-threads", share_threads, "threads of the steppers and share parts (0: the most of --threads)")
       ->capture_default_str();
+  app.add_option("--loop-hidden", loop_text, "hidden sizes of the GPU controller loop part")->capture_default_str();
+  app.add_option("--loop-population", loop_population, "episodes per hidden size of the loop part")
+      ->capture_default_str();
   app.add_option("--repeats", repeats, "timed repeats of every measurement (the median is reported)")
       ->capture_default_str();
-  app.add_option("--parts", parts_text, "which parts to run: scaling,steppers,share")->capture_default_str();
+  app.add_option("--parts", parts_text, "which parts to run: scaling,steppers,share,loop")->capture_default_str();
   app.add_option("--json", json_path, "write every number here");
   CLI11_PARSE(app, argc, argv);
   std::setvbuf(stdout, nullptr, _IOLBF, 0);  // whole lines, also through a pipe that a timeout may cut
@@ -465,7 +527,10 @@ int main(int argc, char** argv) {
   const bool do_scaling = parts_text.find("scaling") != std::string::npos;
   const bool do_steppers = parts_text.find("steppers") != std::string::npos;
   const bool do_share = parts_text.find("share") != std::string::npos;
-  if (population < 1 || stepper_population < 1 || share_population < 1) fail("populations must be >= 1");
+  const bool do_loop = parts_text.find("loop") != std::string::npos;
+  if (population < 1 || stepper_population < 1 || share_population < 1 || loop_population < 1) {
+    fail("populations must be >= 1");
+  }
   if (repeats < 1) fail("--repeats must be >= 1");
   if (one_thread_population <= 0 || one_thread_population > population) one_thread_population = population;
 
@@ -727,6 +792,54 @@ int main(int argc, char** argv) {
         "ctrl%% = 1 - physics time / end-to-end time; elman_us = one Elman step on one thread; elman%%est = "
         "elman_us / control_every over the per-thread physics step time plus that\n");
     out["controller_share"] = {{"threads", most}, {"population", share_population}, {"rows", rows}};
+  }
+
+  // ---- 4. the GPU controller loop ----
+  if (do_loop) {
+    std::printf("\n== 4. GPU controller loop: %d episodes of %.3g s on %d threads, %d shards, dWorldStep ==\n",
+                loop_population, seconds, most, evo::sim::kControllerShards);
+    std::printf("%6s %9s | %12s %12s %12s | %9s %9s  %s\n", "hidden", "mean_len", "gpu loop st/s", "cpu ctrl st/s",
+                "physics st/s", "gpu/phys", "cpu/phys", "checks");
+    json rows = json::array();
+    for (int h : parse_list(loop_text, "loop-hidden")) {
+      if (h < 0) fail("--loop-hidden: negative");
+      const ElmanShape net{S, h, A};
+      const Genomes g = random_genomes(net, loop_population, weight_scale, seed);
+      const LoopRun gpu = gpu_loop_run(model, defaults, most, g, loop_population, walk, repeats);
+      if (!gpu.ran) {
+        std::printf("%6d skipped: %s\n", h, gpu.why_not.c_str());
+        rows.push_back({{"hidden", h}, {"skipped", gpu.why_not}});
+        continue;
+      }
+      std::vector<std::vector<float>> actions;
+      const OwnRun cpu = own_runs(repeats, model, defaults, most, g, loop_population, walk, &actions, nullptr);
+      const OwnRun phys = own_runs(repeats, model, defaults, most, g, loop_population, walk, nullptr, &actions);
+      const std::vector<float> f_cpu = cpu.fitness();
+      const bool same = same_bits(gpu.fitness.data(), f_cpu.data(), f_cpu.size()) && gpu.stats.steps == cpu.steps &&
+                        gpu.repeats_identical && phys.steps == cpu.steps;
+      all_ok = all_ok && same;
+      const double gpu_of_phys = gpu.wall_s > 0.0 ? phys.wall_s / gpu.wall_s : 0.0;
+      const double cpu_of_phys = cpu.wall_s > 0.0 ? phys.wall_s / cpu.wall_s : 0.0;
+      std::printf("%6d %9.0f | %12.0f %12.0f %12.0f | %8.1f%% %8.1f%%  gpu=cpu bits %s\n", h,
+                  static_cast<double>(cpu.steps) / loop_population, gpu.steps_per_s(), cpu.steps_per_s(),
+                  phys.steps_per_s(), 100.0 * gpu_of_phys, 100.0 * cpu_of_phys, same ? "yes" : "NO");
+      rows.push_back({{"hidden", h},
+                      {"episodes", loop_population},
+                      {"threads", most},
+                      {"shards", evo::sim::kControllerShards},
+                      {"steps", cpu.steps},
+                      {"gpu_loop", {{"wall_s", gpu.wall_s}, {"walls_s", gpu.walls}, {"steps_per_s", gpu.steps_per_s()}}},
+                      {"cpu_controllers", {{"wall_s", cpu.wall_s}, {"walls_s", cpu.walls}, {"steps_per_s", cpu.steps_per_s()}}},
+                      {"physics_only", {{"wall_s", phys.wall_s}, {"walls_s", phys.walls}, {"steps_per_s", phys.steps_per_s()}}},
+                      {"gpu_loop_of_physics_only", gpu_of_phys},
+                      {"cpu_controllers_of_physics_only", cpu_of_phys},
+                      {"gpu_fitness_is_cpu_fitness", same}});
+    }
+    std::printf(
+        "gpu loop = LockstepPool + the CUDA shard controllers (one world per robot); cpu ctrl = the Elman step "
+        "inside the workers (3.'s own loop); physics = its recorded actions replayed; x/phys = physics-only time / "
+        "x's time\n");
+    out["gpu_loop"] = {{"threads", most}, {"population", loop_population}, {"rows", rows}};
   }
 
   out["all_checks_passed"] = all_ok;

@@ -18,18 +18,11 @@
 namespace evo::sim {
 namespace {
 
+using testing::random_genomes;
+
 constexpr int kHidden = 4;
 
 ElmanShape shape_for(const RobotModel& m) { return {m.sensor_count(), kHidden, m.actuator_count()}; }
-
-// `n` genomes of uniform weights in [-scale, scale], one row each, from a fixed seed
-std::vector<float> random_genomes(const ElmanShape& net, int n, float scale, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<float> u(-scale, scale);
-  std::vector<float> g(static_cast<std::size_t>(net.genome_length() * n));
-  for (float& x : g) x = u(rng);
-  return g;
-}
 
 // the shared physics fixture, with a controller shaped for the humanoid
 class EpisodeTest : public testing::PhysicsTest {

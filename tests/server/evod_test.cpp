@@ -697,6 +697,7 @@ TEST_F(Evod, RefusesEveryInvalidFieldNamingItAndWritesNothing) {
   // what this server cannot run is refused as a precondition, not as a bad value
   v1::JobSpec gpu_controllers = analytic_spec("sphere", 4, 4, 2, 1);
   gpu_controllers.set_task("walk");
+  gpu_controllers.set_backend("cpu");
   gpu_controllers.mutable_walk()->set_placement("gpu");
   v1::Job refused;
   const grpc::Status s = evod.stub().SubmitJob(context_for(10).get(), gpu_controllers, &refused);

@@ -6,7 +6,11 @@
 
 #include <cstdint>
 #include <optional>
+#include <random>
 #include <string_view>
+#include <vector>
+
+#include "evo/elman.hpp"
 
 #include "evo/robot.hpp"
 #include "sim/world.hpp"
@@ -18,6 +22,15 @@ inline RobotModel shipped_robot(std::string_view name) {
   auto m = builtin_robot(name);
   EXPECT_TRUE(m) << m.status().message();
   return m ? *m : RobotModel{};
+}
+
+// `n` genomes of uniform weights in [-scale, scale], one row each, from a fixed seed
+inline std::vector<float> random_genomes(const ElmanShape& net, int n, float scale, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-scale, scale);
+  std::vector<float> g(static_cast<std::size_t>(net.genome_length() * n));
+  for (float& x : g) x = u(rng);
+  return g;
 }
 
 // ODE initialised, this thread's ThreadPhysics, and the humanoid; a test that provokes ODE

@@ -26,7 +26,7 @@ Outcome evolve(int threads, int generations) {
   spec.threads = threads;
   const auto model = compile_job(spec);
   EXPECT_TRUE(model) << model.status().message();
-  auto walk = WalkEvaluator::create(*model, threads);
+  auto walk = WalkEvaluator::create(*model, threads, Backend::kCpu);
   EXPECT_TRUE(walk) << walk.status().message();
   auto engine = es::make_engine(*model, {}, walk->get());
   EXPECT_TRUE(engine) << engine.status().message();
@@ -60,18 +60,57 @@ TEST(WalkTask, ThreadCountChangesNothing) {
             0);
 }
 
-TEST(WalkTask, TheCudaBackendIsRefusedClearly) {
-  JobSpec spec;
-  spec.task = "walk";
-  spec.backend = Backend::kCuda;
-  const auto model = compile_job(spec);
-  ASSERT_TRUE(model);
-  auto walk = WalkEvaluator::create(*model, 1);
-  ASSERT_TRUE(walk);
-  const auto engine = es::make_engine(*model, {}, walk->get());
-  ASSERT_FALSE(engine);
-  EXPECT_EQ(engine.status().code(), StatusCode::kFailedPrecondition);
-  EXPECT_NE(engine.status().message().find("task = \"walk\""), std::string::npos) << engine.status().message();
+// where a robot job runs: refusals name the field and what to use instead
+TEST(WalkTask, BackendsAndPlacementsResolveOrAreRefusedClearly) {
+  const auto resolve = [](Backend backend, Placement placement, bool device) {
+    JobSpec spec;
+    spec.task = "walk";
+    spec.backend = backend;
+    spec.walk.placement = placement;
+    const auto model = compile_job(spec);
+    EXPECT_TRUE(model) << model.status().message();
+    return es::resolve_backend(*model, device);
+  };
+  EXPECT_EQ(*resolve(Backend::kAuto, Placement::kAuto, false), Backend::kCpu);
+  EXPECT_EQ(*resolve(Backend::kAuto, Placement::kAuto, true), Backend::kCuda);
+  EXPECT_EQ(*resolve(Backend::kAuto, Placement::kGpu, true), Backend::kCuda);
+  EXPECT_EQ(*resolve(Backend::kCuda, Placement::kCpu, true), Backend::kCuda);
+  EXPECT_EQ(*resolve(Backend::kCpu, Placement::kAuto, true), Backend::kCpu);
+
+  const auto gpu_on_cpu = resolve(Backend::kCpu, Placement::kGpu, true);
+  ASSERT_FALSE(gpu_on_cpu);
+  EXPECT_EQ(gpu_on_cpu.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(gpu_on_cpu.status().message().find("walk.placement = \"gpu\""), std::string::npos)
+      << gpu_on_cpu.status().message();
+  EXPECT_NE(gpu_on_cpu.status().message().find("backend = \"cpu\""), std::string::npos);
+  const auto no_device = resolve(Backend::kAuto, Placement::kGpu, false);
+  ASSERT_FALSE(no_device);
+  EXPECT_NE(no_device.status().message().find("no usable CUDA device"), std::string::npos)
+      << no_device.status().message();
+  const auto cuda_without_device = resolve(Backend::kCuda, Placement::kAuto, false);
+  ASSERT_FALSE(cuda_without_device);
+  EXPECT_NE(cuda_without_device.status().message().find("backend = \"cuda\""), std::string::npos);
+}
+
+// placement auto keeps a tiny network in the workers and sends a huge one to the GPU (by the
+// measured cost of an Elman step against a control step's physics); the CPU backend keeps both
+TEST(WalkTask, AutoPlacementFollowsTheMeasuredControllerCost) {
+  const auto choose = [](int hidden, Backend backend) {
+    JobSpec spec;
+    spec.task = "walk";
+    spec.walk.hidden = hidden;
+    const auto model = compile_job(spec);
+    EXPECT_TRUE(model) << model.status().message();
+    auto choice = choose_placement(*model, backend);
+    EXPECT_TRUE(choice) << choice.status().message();
+    return *choice;
+  };
+  const PlacementChoice tiny = choose(1, Backend::kCuda);
+  EXPECT_EQ(tiny.placement, Placement::kCpu) << tiny.controller_us << " us vs " << tiny.physics_us << " us";
+  const PlacementChoice huge = choose(2000, Backend::kCuda);
+  EXPECT_EQ(huge.placement, Placement::kGpu) << huge.controller_us << " us vs " << huge.physics_us << " us";
+  EXPECT_GT(huge.controller_us, tiny.controller_us);
+  EXPECT_EQ(choose(2000, Backend::kCpu).placement, Placement::kCpu);
 }
 
 }  // namespace

@@ -1,0 +1,134 @@
+// The lockstep pool (workers in step with batched controllers) gives the worker pool's bits at
+// every thread and shard count, for the walk and the goal task, and refuses what does not fit.
+#include "sim/lockstep_pool.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <vector>
+
+#include "control/shard_controller.hpp"
+#include "physics_fixture.hpp"
+#include "sim/worker_pool.hpp"
+
+namespace evo::sim {
+namespace {
+
+using testing::random_genomes;
+
+constexpr int kGenomes = 10;
+
+class LockstepTest : public testing::PhysicsTest {
+ protected:
+  const ElmanShape net_{humanoid_.sensor_count(), 4, humanoid_.actuator_count()};
+  const WalkParams walk_{.seconds = 1.0, .control_every = 2};
+  const std::vector<float> genes_ = random_genomes(net_, kGenomes, 1.0f, 12345);
+  std::vector<std::int32_t> rows_ = shuffled_rows();
+
+  static std::vector<std::int32_t> shuffled_rows() {
+    std::vector<std::int32_t> rows(kGenomes);
+    for (int i = 0; i < kGenomes; ++i) rows[i] = (i * 3) % kGenomes;
+    return rows;
+  }
+  tasks::GenomeBatch batch(int count, const ElmanShape& net) const {
+    return {genes_.data(), static_cast<int>(net.genome_length()), static_cast<int>(net.genome_length()), rows_.data(),
+            count};
+  }
+
+  // the reference: the worker pool, controllers inside the workers
+  std::vector<float> reference(const ElmanShape& net, const std::vector<float>& genes, int count,
+                               const std::vector<Destination>& goals, EpisodeStats& stats) const {
+    auto pool = WorkerPool::create(humanoid_, PhysicsParams{}, 2);
+    EXPECT_TRUE(pool) << pool.status().message();
+    std::vector<float> fitness(static_cast<std::size_t>(count));
+    const Status s = (*pool)->evaluate(net, genes.data(), net.genome_length(), rows_.data(), count, walk_,
+                                       fitness.data(), &stats, goals);
+    EXPECT_TRUE(s.is_ok()) << s.message();
+    return fitness;
+  }
+};
+
+void expect_same_stats(const EpisodeStats& got, const EpisodeStats& want, const std::string& where) {
+  EXPECT_EQ(got.episodes, want.episodes) << where;
+  EXPECT_EQ(got.falls, want.falls) << where;
+  EXPECT_EQ(got.blow_ups, want.blow_ups) << where;
+  EXPECT_EQ(got.steps, want.steps) << where;
+}
+
+TEST_F(LockstepTest, FitnessIsTheWorkerPoolsAtAnyThreadAndShardCount) {
+  EpisodeStats want;
+  const std::vector<float> expect = reference(net_, genes_, kGenomes, {}, want);
+  ASSERT_GT(want.falls, 0);  // both endings are exercised
+  ASSERT_LT(want.falls, kGenomes);
+  for (int threads : {1, 2, 3}) {
+    auto pool = LockstepPool::create(humanoid_, PhysicsParams{}, threads);
+    ASSERT_TRUE(pool) << pool.status().message();
+    for (int shards : {1, 2, 3}) {
+      const std::string where = std::to_string(threads) + " threads, " + std::to_string(shards) + " shards";
+      auto controller = control::make_host_shard_controller(net_, kGenomes, shards);
+      ASSERT_TRUE(controller) << controller.status().message();
+      std::vector<float> fitness(kGenomes, -1.0f);
+      EpisodeStats stats;
+      const Status s = (*pool)->evaluate(**controller, batch(kGenomes, net_), walk_, fitness.data(), &stats);
+      ASSERT_TRUE(s.is_ok()) << where << ": " << s.message();
+      EXPECT_EQ(std::memcmp(fitness.data(), expect.data(), sizeof(float) * kGenomes), 0) << where;
+      expect_same_stats(stats, want, where);
+      // a smaller evaluation on the same worlds, now owned by other workers
+      std::vector<float> fewer(3, -1.0f);
+      ASSERT_TRUE((*pool)->evaluate(**controller, batch(3, net_), walk_, fewer.data(), nullptr).is_ok());
+      EXPECT_EQ(std::memcmp(fewer.data(), expect.data(), sizeof(float) * 3), 0) << where << ", 3 genomes";
+    }
+  }
+}
+
+TEST_F(LockstepTest, GoalFitnessIsTheMeanOverTrialsAsInTheWorkerPool) {
+  const ElmanShape net{humanoid_.sensor_count() + kGoalSensors, 4, humanoid_.actuator_count()};
+  const std::vector<float> genes = random_genomes(net, kGenomes, 1.0f, 99);
+  const std::vector<Destination> goals = {{3.0, 0.0}, {0.0, -2.5}, {-2.0, 2.0}};
+  EpisodeStats want;
+  const std::vector<float> expect = reference(net, genes, kGenomes, goals, want);
+  EXPECT_EQ(want.episodes, kGenomes * 3);
+  auto pool = LockstepPool::create(humanoid_, PhysicsParams{}, 3);
+  ASSERT_TRUE(pool);
+  auto controller = control::make_host_shard_controller(net, kGenomes * 3, 2);
+  ASSERT_TRUE(controller);
+  const tasks::GenomeBatch b{genes.data(), static_cast<int>(net.genome_length()), static_cast<int>(net.genome_length()),
+                             rows_.data(), kGenomes};
+  std::vector<float> fitness(kGenomes, -1.0f);
+  EpisodeStats stats;
+  const Status s = (*pool)->evaluate(**controller, b, walk_, fitness.data(), &stats, goals);
+  ASSERT_TRUE(s.is_ok()) << s.message();
+  EXPECT_EQ(std::memcmp(fitness.data(), expect.data(), sizeof(float) * kGenomes), 0);
+  expect_same_stats(stats, want, "goal");
+}
+
+TEST_F(LockstepTest, WhatDoesNotFitIsRefusedNamingTheLimit) {
+  auto pool = LockstepPool::create(humanoid_, PhysicsParams{}, 2);
+  ASSERT_TRUE(pool);
+  std::vector<float> fitness(kGenomes);
+  // more robots than the controllers hold
+  auto small = control::make_host_shard_controller(net_, 4, 2);
+  ASSERT_TRUE(small);
+  Status s = (*pool)->evaluate(**small, batch(5, net_), walk_, fitness.data(), nullptr);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("controller robots = 5"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("[0, 4]"), std::string::npos) << s.message();
+  // a network that does not fit the robot
+  const ElmanShape wrong{net_.inputs + 1, 4, net_.outputs};
+  auto misfit = control::make_host_shard_controller(wrong, kGenomes, 2);
+  ASSERT_TRUE(misfit);
+  s = (*pool)->evaluate(**misfit, batch(kGenomes, wrong), walk_, fitness.data(), nullptr);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("elman inputs = " + std::to_string(wrong.inputs)), std::string::npos) << s.message();
+  // controllers of no slots, and a thread count past the limit
+  auto none = control::make_host_shard_controller(net_, kGenomes, 0);
+  ASSERT_FALSE(none);
+  EXPECT_NE(none.status().message().find("controller shards = 0"), std::string::npos) << none.status().message();
+  auto many = LockstepPool::create(humanoid_, PhysicsParams{}, kMaxWorkerThreads + 1);
+  ASSERT_FALSE(many);
+  EXPECT_NE(many.status().message().find("worker threads = " + std::to_string(kMaxWorkerThreads + 1)),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace evo::sim
