@@ -7,8 +7,6 @@
 namespace evo::control {
 namespace {
 
-constexpr std::size_t kMaxSharedBytes = 48 * 1024;  // without opting in to more
-
 __global__ void elman_kernel(ElmanBatch b) {
   extern __shared__ float inputs[];  // [S + H + 1]: sensors, context (then hidden), 1
   const ElmanShape s = b.shape;
@@ -49,12 +47,12 @@ __global__ void elman_kernel(ElmanBatch b) {
 
 Status elman_step_cuda(const ElmanBatch& b, gpu::Stream stream, int warps_per_block) {
   if (b.count == 0) return Status::ok();
-  const std::size_t shared = static_cast<std::size_t>(b.shape.hidden_row()) * sizeof(float);
-  if (shared > kMaxSharedBytes) {
+  if (b.shape.hidden_row() > kMaxCudaHiddenRow) {
     return invalid_argument("controller inputs + hidden + 1 = " + std::to_string(b.shape.hidden_row()) +
                             " is out of range for the CUDA controller: must be at most " +
-                            std::to_string(kMaxSharedBytes / sizeof(float)));
+                            std::to_string(kMaxCudaHiddenRow));
   }
+  const std::size_t shared = static_cast<std::size_t>(b.shape.hidden_row()) * sizeof(float);
   elman_kernel<<<b.count, warps_per_block * kSumLanes, shared, stream>>>(b);
   return gpu::launch_status("elman_kernel");
 }

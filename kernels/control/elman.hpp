@@ -29,8 +29,13 @@ void elman_step_robot(const ElmanShape& shape, const float* genome, const float*
 // Runs one step for every robot on the host, over `threads` threads.
 void elman_step_ref(const ElmanBatch& b, int threads);
 
+// The most inputs + hidden + 1 the CUDA step takes: a robot's inputs fill its block's
+// shared memory (48 KiB without opting in to more).
+inline constexpr int kMaxCudaHiddenRow = 48 * 1024 / static_cast<int>(sizeof(float));
+
 // The same on the device: one block per robot, warps_per_block warps, each warp one
-// neuron at a time. Shared memory holds a robot's inputs: (S + H + 1) floats.
+// neuron at a time. Shared memory holds a robot's inputs: (S + H + 1) floats, at most
+// kMaxCudaHiddenRow.
 Status elman_step_cuda(const ElmanBatch& b, gpu::Stream stream, int warps_per_block);
 
 }  // namespace evo::control

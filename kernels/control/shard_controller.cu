@@ -31,6 +31,9 @@ class CudaShardController final : public ShardController {
         events_(static_cast<std::size_t>(shards)) {}
 
   ~CudaShardController() override {
+    // nothing may still read the pinned buffers when they are freed
+    for (cudaStream_t s : streams_)
+      if (s) cudaStreamSynchronize(s);
     for (cudaStream_t s : streams_)
       if (s) cudaStreamDestroy(s);
     for (SlotEvents& e : events_)
@@ -42,6 +45,11 @@ class CudaShardController final : public ShardController {
   }
 
   Status allocate() {
+    if (shape_.hidden_row() > kMaxCudaHiddenRow) {
+      return invalid_argument("controller inputs + hidden + 1 = " + std::to_string(shape_.hidden_row()) +
+                              " is out of range for the CUDA controller: must be at most " +
+                              std::to_string(kMaxCudaHiddenRow));
+    }
     int devices = 0;
     if (cudaGetDeviceCount(&devices) != cudaSuccess || devices == 0) {
       return unavailable("walk.placement = gpu, but no CUDA device is usable on this machine");
@@ -67,8 +75,11 @@ class CudaShardController final : public ShardController {
     EVO_CUDA_RETURN_IF_ERROR(cudaMallocHost(&h_sensors_, std::max<std::size_t>(sensor_bytes, 1)));
     EVO_CUDA_RETURN_IF_ERROR(cudaMallocHost(&h_actions_, std::max<std::size_t>(action_bytes, 1)));
     for (cudaStream_t& s : streams_) EVO_CUDA_RETURN_IF_ERROR(cudaStreamCreateWithFlags(&s, cudaStreamNonBlocking));
-    for (SlotEvents& e : events_)
-      for (cudaEvent_t& ev : e.marks) EVO_CUDA_RETURN_IF_ERROR(cudaEventCreate(&ev));
+    // the last mark is waited on: blocking, so that the waiting thread leaves its core to the physics
+    for (SlotEvents& e : events_) {
+      for (int k = 0; k < 3; ++k) EVO_CUDA_RETURN_IF_ERROR(cudaEventCreate(&e.marks[k]));
+      EVO_CUDA_RETURN_IF_ERROR(cudaEventCreateWithFlags(&e.marks[3], cudaEventBlockingSync));
+    }
     return Status::ok();
   }
 
@@ -80,6 +91,8 @@ class CudaShardController final : public ShardController {
 
   Status begin(const tasks::GenomeBatch& g, int trials) override {
     EVO_RETURN_IF_ERROR(check_begin(*this, g, trials));
+    // a slot left busy by a failed evaluation must not read the buffers the workers now fill
+    for (cudaStream_t s : streams_) EVO_CUDA_RETURN_IF_ERROR(cudaStreamSynchronize(s));
     genes_ = g.genes;
     row_stride_ = g.row_stride;
     robots_ = g.count * trials;
@@ -125,10 +138,12 @@ class CudaShardController final : public ShardController {
 
   Status wait(int shard) override {
     if (shard < 0 || shard >= shards()) return check_launch(*this, robots_, shard, 0, 0);
-    EVO_RETURN_IF_ERROR(gpu::cuda_status(cudaStreamSynchronize(streams_[static_cast<std::size_t>(shard)]),
-                                         "shard controller step"));
     SlotEvents& ev = events_[static_cast<std::size_t>(shard)];
-    if (!ev.pending) return Status::ok();
+    if (!ev.pending) {
+      return gpu::cuda_status(cudaStreamSynchronize(streams_[static_cast<std::size_t>(shard)]),
+                              "shard controller step");
+    }
+    EVO_RETURN_IF_ERROR(gpu::cuda_status(cudaEventSynchronize(ev.marks[3]), "shard controller step"));
     ev.pending = false;
     float ms[3] = {};
     for (int k = 0; k < 3; ++k) {

@@ -64,8 +64,8 @@ Expected<std::unique_ptr<ShardController>> make_host_shard_controller(const Elma
                                                                       int shards);
 
 // The GPU controller: device-resident genomes, sensors and actions through pinned buffers, a
-// stream per shard slot. Fails without a usable device, in a build without CUDA, or when the
-// network's inputs do not fit the kernel's shared memory.
+// stream per shard slot; wait() blocks without spinning. Fails without a usable device, in a
+// build without CUDA, or when inputs + hidden + 1 exceeds kMaxCudaHiddenRow (control/elman.hpp).
 Expected<std::unique_ptr<ShardController>> make_cuda_shard_controller(const ElmanShape& shape, int capacity,
                                                                       int shards);
 

@@ -68,7 +68,7 @@ void LockstepPool::record_error(int robot, const Status& error) {
   // the lowest robot's error, so that it does not depend on the thread or shard count
   if (error_robot_ < 0 || robot < error_robot_) {
     error_robot_ = robot;
-    error_ = Status(error.code(), "genome " + std::to_string(robot / trials_) + ": " + error.message());
+    error_ = error;
   }
 }
 
@@ -90,7 +90,7 @@ void LockstepPool::run_worker(int index) {
       }
       return episode.begin(*world, walk_, destinations_ ? &destinations_[r % trials_] : nullptr, sensors);
     }
-    if (!episode.running()) return Status::ok();
+    if (!episode.running() || failed_[static_cast<std::size_t>(r)]) return Status::ok();
     return episode.advance(*world, std::span<const float>(actions_ + r * outputs, outputs), sensors);
   };
 
@@ -99,25 +99,29 @@ void LockstepPool::run_worker(int index) {
     for (Shard& shard : shards_) {
       {
         std::unique_lock lock(mutex_);
-        wake_.wait(lock, [&] { return shard.go >= k; });
-        if (shard.go == kShardOver) continue;
+        wake_.wait(lock, [&] { return shard.go >= k || stop_; });
+        if (shard.go == kShardOver || stop_) continue;
       }
       any = true;
       int running = 0;
       for (int i = index; i < shard.count; i += threads) {
         const int r = shard.first + i;
-        Status s;
+        // a failed robot stops running; the others go on, so that the lowest failing one is
+        // found whatever the timing
         try {
-          s = step_robot(r, k);
+          const Status s = step_robot(r, k);
+          if (!s.is_ok()) {
+            failed_[static_cast<std::size_t>(r)] = 1;
+            record_error(r, s);
+          } else if (!failed_[static_cast<std::size_t>(r)] && episodes_[static_cast<std::size_t>(r)].running()) {
+            ++running;
+          }
         } catch (const std::bad_alloc&) {
-          s = resource_exhausted("out of memory");
+          failed_[static_cast<std::size_t>(r)] = 1;
+          record_error(r, resource_exhausted("out of memory"));
         } catch (...) {
-          s = internal_error("unexpected exception");
-        }
-        if (!s.is_ok()) {
-          record_error(r, s);
-        } else if (episodes_[static_cast<std::size_t>(r)].running()) {
-          ++running;
+          failed_[static_cast<std::size_t>(r)] = 1;
+          record_error(r, internal_error("unexpected exception"));
         }
       }
       std::lock_guard lock(mutex_);
@@ -145,10 +149,6 @@ Status LockstepPool::coordinate(control::ShardController& controller) {
         const int running = shard.running;
         shard.arrived = 0;
         shard.running = 0;
-        if (error_robot_ >= 0) {
-          end_all();
-          return Status::ok();
-        }
         if (running == 0) {
           shard.go = kShardOver;
           wake_.notify_all();
@@ -158,7 +158,9 @@ Status LockstepPool::coordinate(control::ShardController& controller) {
       any = true;
       // the workers step the other shards meanwhile
       Status launched = controller.launch(s, shard.first, shard.count, k == 0);
-      if (launched.is_ok()) launched = controller.wait(s);
+      // (after a failed launch the wait drains what it queued)
+      const Status waited = controller.wait(s);
+      if (launched.is_ok()) launched = waited;
       std::lock_guard lock(mutex_);
       if (!launched.is_ok()) {
         end_all();
@@ -192,6 +194,7 @@ Status LockstepPool::evaluate(control::ShardController& controller, const tasks:
     worlds_.resize(static_cast<std::size_t>(robots));
     episodes_.resize(static_cast<std::size_t>(robots));
   }
+  failed_.assign(static_cast<std::size_t>(robots), 0);
   const int slots = controller.shards();
   std::unique_lock lock(mutex_);
   shards_.assign(static_cast<std::size_t>(slots), Shard{});
@@ -215,12 +218,25 @@ Status LockstepPool::evaluate(control::ShardController& controller, const tasks:
   lock.unlock();
   wake_.notify_all();
 
-  const Status controlled = coordinate(controller);
+  Status controlled;
+  try {
+    controlled = coordinate(controller);
+  } catch (const std::bad_alloc&) {
+    controlled = resource_exhausted("lockstep controller loop: out of memory");
+  } catch (...) {
+    controlled = internal_error("lockstep controller loop: unexpected exception");
+  }
   lock.lock();
+  if (!controlled.is_ok()) {
+    for (Shard& shard : shards_) shard.go = kShardOver;
+    wake_.notify_all();
+  }
   arrived_.wait(lock, [&] { return finished_ == static_cast<int>(workers_.size()); });
   lock.unlock();
   EVO_RETURN_IF_ERROR(controlled);
-  EVO_RETURN_IF_ERROR(error_);
+  if (error_robot_ >= 0) {
+    return Status(error_.code(), "genome " + std::to_string(error_robot_ / trials) + ": " + error_.message());
+  }
 
   // the episodes' outcomes, in robot order
   EpisodeStats stats;

@@ -48,7 +48,8 @@ class LockstepPool {
   // Runs one episode per genome genomes.rows[i] (in the controller's memory) and destination
   // (none: the walk task), writing fitness[i] (host), the mean over the trials for the goal task.
   // stats_out (may be null) gets this call's totals; returns the error of the lowest failing
-  // genome, or the controller's. One call at a time runs; concurrent callers wait.
+  // genome (every episode runs to its end, so the error depends on no timing), or the
+  // controller's, which ends the evaluation. One call at a time runs; concurrent callers wait.
   Status evaluate(control::ShardController& controller, const tasks::GenomeBatch& genomes, const WalkParams& walk,
                   float* fitness, EpisodeStats* stats_out, const std::vector<Destination>& destinations = {});
 
@@ -103,6 +104,7 @@ class LockstepPool {
   std::vector<std::optional<RobotWorld>> worlds_;
   std::vector<Episode> episodes_;
   std::vector<float> robot_fitness_;  // [robots]
+  std::vector<char> failed_;          // [robots] 1: its step failed (error_ has the lowest such robot's)
 };
 
 }  // namespace evo::sim

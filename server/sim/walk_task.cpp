@@ -64,8 +64,9 @@ Expected<PlacementChoice> choose_placement(const JobModel& m, Backend backend) {
     control::elman_step_robot(net, genome.data(), sensors.data(), context.data(), hidden.data(), actions.data());
   });
   choice.physics_us = step_us * m.spec.walk.control_every;
-  choice.placement =
-      choice.controller_us >= kGpuControllerShare * choice.physics_us ? Placement::kGpu : Placement::kCpu;
+  // (a network too wide for the CUDA step's shared memory stays on the CPU)
+  const bool worth_it = choice.controller_us >= kGpuControllerShare * choice.physics_us;
+  choice.placement = worth_it && net.hidden_row() <= control::kMaxCudaHiddenRow ? Placement::kGpu : Placement::kCpu;
   char line[160];
   std::snprintf(line, sizeof line, "placement auto: %s (an Elman step %.1f us, a control step's physics %.1f us)",
                 placement_name(choice.placement), choice.controller_us, choice.physics_us);

@@ -29,7 +29,7 @@ struct PlacementChoice {
 
 // The placement of a robot job on `backend`: walk.placement when it is cpu or gpu; for auto, the
 // CPU on the CPU backend, and on CUDA the GPU when controller_us >= kGpuControllerShare x physics_us,
-// both timed here (the choice changes no result, only the speed).
+// both timed here, and the network fits the CUDA step (the choice changes no result, only the speed).
 Expected<PlacementChoice> choose_placement(const JobModel& m, Backend backend);
 
 // Evaluates controllers of a walk job (fitness: forward distance walked) or a goal job (mean

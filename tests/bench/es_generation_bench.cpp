@@ -3,7 +3,10 @@
 // one run, with achieved bandwidth against this card's measured device-to-device copy.
 //
 //   es_generation_bench [--sizes 100x512,1000x65536] [--json out.json] [--cpu-seconds 2]
-//                       [--mutation-rate 0.01] [--no-cpu]
+//                       [--mutation-rate 0.01] [--no-cpu] [--phases]
+//
+// --phases also times the two halves apart: ask() then a device synchronisation (breeding), and
+// tell() (replacement, statistics and their copy to the host, which synchronises).
 #include <cuda_runtime.h>
 
 #include <algorithm>
@@ -11,6 +14,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "cuda_bench.hpp"
@@ -54,6 +58,22 @@ double time_generation(evo::es::Engine& e, int reps) {
   return t[t.size() / 2];
 }
 
+// Median seconds of ask() + a device synchronisation, and of tell(), timed apart.
+std::pair<double, double> time_phases(evo::es::Engine& e, int reps) {
+  std::vector<double> ask, tell;
+  for (int r = 0; r < reps; ++r) {
+    const auto start = Clock::now();
+    if (!e.ask().is_ok() || cudaDeviceSynchronize() != cudaSuccess) std::exit(1);
+    const auto asked = Clock::now();
+    if (!e.tell()) std::exit(1);
+    ask.push_back(std::chrono::duration<double>(asked - start).count());
+    tell.push_back(std::chrono::duration<double>(Clock::now() - asked).count());
+  }
+  std::sort(ask.begin(), ask.end());
+  std::sort(tell.begin(), tell.end());
+  return {ask[ask.size() / 2], tell[tell.size() / 2]};
+}
+
 std::unique_ptr<evo::es::Engine> started(const Size& s, evo::Backend backend, float mutation_rate,
                                          std::string* refusal) {
   evo::JobSpec spec;
@@ -82,10 +102,15 @@ int main(int argc, char** argv) {
   double cpu_seconds = 2.0;
   float mutation_rate = 0.01f;
   bool with_cpu = true;
+  bool phases = false;
   for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];
     if (flag == "--no-cpu") {
       with_cpu = false;
+      continue;
+    }
+    if (flag == "--phases") {
+      phases = true;
       continue;
     }
     if (i + 1 >= argc) break;
@@ -113,6 +138,10 @@ int main(int argc, char** argv) {
     // warm-up: the first generation tunes the launch shapes
     for (int w = 0; w < 3; ++w) (void)gpu->step();
     const double gpu_s = time_generation(*gpu, 50);
+    if (phases) {
+      const auto [ask_s, tell_s] = time_phases(*gpu, 50);
+      std::printf("%7d %9d | phases: ask + sync %.1f us, tell %.1f us\n", s.mu, s.length, ask_s * 1e6, tell_s * 1e6);
+    }
     const auto shape = gpu->launch_shape();
     gpu.reset();
     // CPU reference, one thread; few repetitions at the big sizes

@@ -5,6 +5,9 @@
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <memory>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "control/shard_controller.hpp"
@@ -100,6 +103,53 @@ TEST_F(LockstepTest, GoalFitnessIsTheMeanOverTrialsAsInTheWorkerPool) {
   ASSERT_TRUE(s.is_ok()) << s.message();
   EXPECT_EQ(std::memcmp(fitness.data(), expect.data(), sizeof(float) * kGenomes), 0);
   expect_same_stats(stats, want, "goal");
+}
+
+// the reference controller, failing its n-th launch
+class FailingController final : public control::ShardController {
+ public:
+  FailingController(std::unique_ptr<control::ShardController> inner, int fail_at)
+      : inner_(std::move(inner)), fail_at_(fail_at) {}
+  const ElmanShape& shape() const override { return inner_->shape(); }
+  int capacity() const override { return inner_->capacity(); }
+  int shards() const override { return inner_->shards(); }
+  float* sensors() override { return inner_->sensors(); }
+  float* actions() override { return inner_->actions(); }
+  Status begin(const tasks::GenomeBatch& g, int trials) override { return inner_->begin(g, trials); }
+  Status launch(int shard, int first, int count, bool reset) override {
+    if (++launches_ == fail_at_) return internal_error("injected launch failure");
+    return inner_->launch(shard, first, count, reset);
+  }
+  Status wait(int shard) override { return inner_->wait(shard); }
+  control::ControllerTimes times() const override { return inner_->times(); }
+
+ private:
+  std::unique_ptr<control::ShardController> inner_;
+  int fail_at_;
+  int launches_ = 0;
+};
+
+// a controller that fails mid-episode ends the evaluation with its error; the pool then
+// evaluates the next batch as if nothing had happened
+TEST_F(LockstepTest, AFailedLaunchEndsTheEvaluationAndThePoolGoesOn) {
+  EpisodeStats want;
+  const std::vector<float> expect = reference(net_, genes_, kGenomes, {}, want);
+  auto pool = LockstepPool::create(humanoid_, PhysicsParams{}, 3);
+  ASSERT_TRUE(pool);
+  auto host = control::make_host_shard_controller(net_, kGenomes, 2);
+  ASSERT_TRUE(host);
+  FailingController failing(std::move(*host), 7);
+  std::vector<float> fitness(kGenomes, -1.0f);
+  const Status s = (*pool)->evaluate(failing, batch(kGenomes, net_), walk_, fitness.data(), nullptr);
+  EXPECT_EQ(s.code(), StatusCode::kInternal);
+  EXPECT_NE(s.message().find("injected launch failure"), std::string::npos) << s.message();
+
+  auto working = control::make_host_shard_controller(net_, kGenomes, 2);
+  ASSERT_TRUE(working);
+  EpisodeStats stats;
+  ASSERT_TRUE((*pool)->evaluate(**working, batch(kGenomes, net_), walk_, fitness.data(), &stats).is_ok());
+  EXPECT_EQ(std::memcmp(fitness.data(), expect.data(), sizeof(float) * kGenomes), 0);
+  expect_same_stats(stats, want, "after the failure");
 }
 
 TEST_F(LockstepTest, WhatDoesNotFitIsRefusedNamingTheLimit) {
