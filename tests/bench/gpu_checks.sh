@@ -16,6 +16,9 @@ for t in kernels_cuda_test sim_cuda_test common_test kernels_test evod_test; do
   "$pack/bin/$t" >"$out/$t.log" 2>&1 || status=1
   echo "$t: $(grep -E '^\[  (PASSED|FAILED|SKIPPED)' "$out/$t.log" | tr '\n' ' ')"
 done
+# the GPU controller loop against the physics only, 1000 humanoids on every core
+"$pack/bin/physics_bench" --parts loop --loop-population 1000 --seconds 5 --threads "$(nproc)" --repeats 3 \
+  --json "$out/loop.json" 2>&1 | tee "$out/loop.txt" || status=1
 "$pack/bin/layout_bench" 2>&1 | tee "$out/layout.txt"
 "$pack/bin/elman_bench" 2>&1 | tee "$out/elman.txt"
 "$pack/bin/es_generation_bench" --json "$out/bench.json" 2>&1 | grep -v '\[info\]' | tee "$out/bench.txt"

@@ -17,7 +17,8 @@
 // 4. GPU controller loop (CUDA builds with a device): the lockstep pool with the batched GPU
 //    controllers over --loop-population episodes, against the physics only (3.'s replay of the
 //    same actions) on the same threads: the fraction of the physics-only throughput the whole loop
-//    keeps; its fitness must be the CPU placement's bits.
+//    keeps. The same pool replaying the actions separates the loop's own cost (barriers, one
+//    world per robot) from the controllers'. Both must give the CPU placement's fitness bits.
 //
 // Exit status: 0 when every determinism and replay check passed, 1 when one failed, 2 on an error.
 #include <CLI/CLI.hpp>
@@ -365,8 +366,6 @@ double elman_us(const Genomes& g, int sensors, int calls) {
 // ---- the GPU controller loop --------------------------------------------------------------
 
 struct LoopRun {
-  bool ran = false;
-  std::string why_not;  // when it could not run (no CUDA build or no device)
   double wall_s = 0.0;  // median over the repeats
   std::vector<double> walls;
   bool repeats_identical = true;
@@ -375,17 +374,82 @@ struct LoopRun {
   double steps_per_s() const { return wall_s > 0.0 ? static_cast<double>(stats.steps) / wall_s : 0.0; }
 };
 
-// `repeats` evaluations of the genomes (uploaded to the device once) on a lockstep pool of
-// `threads` workers with the GPU controllers in evo::sim::kControllerShards shards.
-// (A build without CUDA uses only the shape and count, to say why it cannot run.)
-LoopRun gpu_loop_run([[maybe_unused]] const RobotModel& model, [[maybe_unused]] const PhysicsParams& params,
-                     [[maybe_unused]] int threads, const Genomes& g, int count, [[maybe_unused]] const WalkParams& walk,
-                     [[maybe_unused]] int repeats) {
+// `repeats` timed evaluations of one batch on a lockstep pool, after an untimed one that builds
+// the worlds.
+LoopRun lockstep_runs(evo::sim::LockstepPool& pool, evo::control::ShardController& controllers,
+                      const evo::tasks::GenomeBatch& batch, const WalkParams& walk, int repeats) {
   LoopRun r;
+  std::vector<float> fitness(static_cast<std::size_t>(batch.count), 0.0f);
+  check(pool.evaluate(controllers, batch, walk, fitness.data(), nullptr), "lockstep evaluate");
+  for (int k = 0; k < repeats; ++k) {
+    EpisodeStats stats;
+    const auto t0 = Clock::now();
+    check(pool.evaluate(controllers, batch, walk, fitness.data(), &stats), "lockstep evaluate");
+    r.walls.push_back(seconds_since(t0));
+    if (k == 0) {
+      r.fitness = fitness;
+      r.stats = stats;
+    } else if (!same_bits(fitness.data(), r.fitness.data(), fitness.size()) || stats.steps != r.stats.steps) {
+      r.repeats_identical = false;
+    }
+  }
+  r.wall_s = median(r.walls);
+  return r;
+}
+
+// Controllers that replay recorded actions (robot r's control step k: actions[r][k]), so that
+// the lockstep pool runs the physics only: its barriers and one world per robot, no Elman step.
+class ReplayControllers final : public evo::control::ShardController {
+ public:
+  ReplayControllers(const ElmanShape& shape, int capacity, int shards, const std::vector<std::vector<float>>& actions)
+      : shape_(shape),
+        capacity_(capacity),
+        actions_in_(actions),
+        sensors_(static_cast<std::size_t>(capacity) * shape.inputs),
+        actions_(static_cast<std::size_t>(capacity) * shape.outputs),
+        step_(static_cast<std::size_t>(shards), 0) {}
+  const ElmanShape& shape() const override { return shape_; }
+  int capacity() const override { return capacity_; }
+  int shards() const override { return static_cast<int>(step_.size()); }
+  float* sensors() override { return sensors_.data(); }
+  float* actions() override { return actions_.data(); }
+  evo::Status begin(const evo::tasks::GenomeBatch& g, int) override {
+    rows_ = g.rows;
+    return evo::Status::ok();
+  }
+  evo::Status launch(int shard, int first, int count, bool reset) override {
+    std::int64_t& k = step_[static_cast<std::size_t>(shard)];
+    if (reset) k = 0;
+    const auto A = static_cast<std::size_t>(shape_.outputs);
+    for (int r = first; r < first + count; ++r) {
+      const std::vector<float>& recorded = actions_in_[static_cast<std::size_t>(rows_[r])];
+      const std::size_t at = static_cast<std::size_t>(k) * A;
+      float* out = actions_.data() + static_cast<std::size_t>(r) * A;
+      if (at + A <= recorded.size()) std::memcpy(out, recorded.data() + at, A * sizeof(float));
+    }
+    ++k;
+    return evo::Status::ok();
+  }
+  evo::Status wait(int) override { return evo::Status::ok(); }
+  evo::control::ControllerTimes times() const override { return {}; }
+
+ private:
+  ElmanShape shape_;
+  int capacity_;
+  const std::vector<std::vector<float>>& actions_in_;
+  std::vector<float> sensors_, actions_;
+  std::vector<std::int64_t> step_;  // per slot: the control step of its next launch
+  const std::int32_t* rows_ = nullptr;
+};
+
+// The GPU controllers over the genomes (uploaded to the device once), or why they cannot run.
+std::optional<LoopRun> gpu_loop_runs([[maybe_unused]] evo::sim::LockstepPool& pool, const Genomes& g, int count,
+                                     [[maybe_unused]] const WalkParams& walk, [[maybe_unused]] int repeats,
+                                     std::string& why_not) {
   auto controllers = evo::control::make_cuda_shard_controller(g.shape, count, evo::sim::kControllerShards);
   if (!controllers) {
-    r.why_not = controllers.status().message();
-    return r;
+    why_not = controllers.status().message();
+    return std::nullopt;
   }
 #ifdef EVO_HAVE_CUDA
   float* d_genes = nullptr;
@@ -397,31 +461,16 @@ LoopRun gpu_loop_run([[maybe_unused]] const RobotModel& model, [[maybe_unused]] 
       cudaMemcpy(d_rows, g.rows.data(), row_bytes, cudaMemcpyHostToDevice) != cudaSuccess) {
     fail("uploading the genomes to the device failed");
   }
-  auto pool = evo::sim::LockstepPool::create(model, params, threads);
-  if (!pool) fail("LockstepPool::create: " + pool.status().message());
   const evo::tasks::GenomeBatch batch{d_genes, static_cast<int>(g.stride), static_cast<int>(g.shape.genome_length()),
                                       d_rows, count};
-  std::vector<float> fitness(static_cast<std::size_t>(count), 0.0f);
-  // one untimed evaluation builds the worlds
-  check((*pool)->evaluate(**controllers, batch, walk, fitness.data(), nullptr), "lockstep evaluate");
-  for (int k = 0; k < repeats; ++k) {
-    EpisodeStats stats;
-    const auto t0 = Clock::now();
-    check((*pool)->evaluate(**controllers, batch, walk, fitness.data(), &stats), "lockstep evaluate");
-    r.walls.push_back(seconds_since(t0));
-    if (k == 0) {
-      r.fitness = fitness;
-      r.stats = stats;
-    } else if (!same_bits(fitness.data(), r.fitness.data(), fitness.size()) || stats.steps != r.stats.steps) {
-      r.repeats_identical = false;
-    }
-  }
-  r.wall_s = median(r.walls);
-  r.ran = true;
+  LoopRun r = lockstep_runs(pool, **controllers, batch, walk, repeats);
   cudaFree(d_genes);
   cudaFree(d_rows);
-#endif
   return r;
+#else
+  why_not = "this build has no CUDA";
+  return std::nullopt;
+#endif
 }
 
 // ---- zero-action stance -------------------------------------------------------------------
@@ -798,47 +847,66 @@ int main(int argc, char** argv) {
   if (do_loop) {
     std::printf("\n== 4. GPU controller loop: %d episodes of %.3g s on %d threads, %d shards, dWorldStep ==\n",
                 loop_population, seconds, most, evo::sim::kControllerShards);
-    std::printf("%6s %9s | %12s %12s %12s | %9s %9s  %s\n", "hidden", "mean_len", "gpu loop st/s", "cpu ctrl st/s",
-                "physics st/s", "gpu/phys", "cpu/phys", "checks");
+    std::printf("%6s %9s | %12s %12s %12s %12s | %8s %8s %8s  %s\n", "hidden", "mean_len", "gpu loop", "replay loop",
+                "cpu ctrl", "physics", "gpu/ph", "repl/ph", "cpu/ph", "checks");
+    auto pool = evo::sim::LockstepPool::create(model, defaults, most);
+    if (!pool) fail("LockstepPool::create: " + pool.status().message());
     json rows = json::array();
     for (int h : parse_list(loop_text, "loop-hidden")) {
       if (h < 0) fail("--loop-hidden: negative");
       const ElmanShape net{S, h, A};
       const Genomes g = random_genomes(net, loop_population, weight_scale, seed);
-      const LoopRun gpu = gpu_loop_run(model, defaults, most, g, loop_population, walk, repeats);
-      if (!gpu.ran) {
-        std::printf("%6d skipped: %s\n", h, gpu.why_not.c_str());
-        rows.push_back({{"hidden", h}, {"skipped", gpu.why_not}});
-        continue;
-      }
+      std::string why_not;
+      const std::optional<LoopRun> gpu = gpu_loop_runs(**pool, g, loop_population, walk, repeats, why_not);
+      if (!gpu) std::printf("%6d gpu loop skipped: %s\n", h, why_not.c_str());
       std::vector<std::vector<float>> actions;
       const OwnRun cpu = own_runs(repeats, model, defaults, most, g, loop_population, walk, &actions, nullptr);
       const OwnRun phys = own_runs(repeats, model, defaults, most, g, loop_population, walk, nullptr, &actions);
+      ReplayControllers replayers(net, loop_population, evo::sim::kControllerShards, actions);
+      const evo::tasks::GenomeBatch host_batch{g.genes.data(), static_cast<int>(g.stride),
+                                               static_cast<int>(net.genome_length()), g.rows.data(), loop_population};
+      const LoopRun replay = lockstep_runs(**pool, replayers, host_batch, walk, repeats);
       const std::vector<float> f_cpu = cpu.fitness();
-      const bool same = same_bits(gpu.fitness.data(), f_cpu.data(), f_cpu.size()) && gpu.stats.steps == cpu.steps &&
-                        gpu.repeats_identical && phys.steps == cpu.steps;
+      const bool gpu_same = !gpu || (same_bits(gpu->fitness.data(), f_cpu.data(), f_cpu.size()) &&
+                                     gpu->stats.steps == cpu.steps && gpu->repeats_identical);
+      const bool same = gpu_same && same_bits(replay.fitness.data(), f_cpu.data(), f_cpu.size()) &&
+                        replay.stats.steps == cpu.steps && phys.steps == cpu.steps;
       all_ok = all_ok && same;
-      const double gpu_of_phys = gpu.wall_s > 0.0 ? phys.wall_s / gpu.wall_s : 0.0;
-      const double cpu_of_phys = cpu.wall_s > 0.0 ? phys.wall_s / cpu.wall_s : 0.0;
-      std::printf("%6d %9.0f | %12.0f %12.0f %12.0f | %8.1f%% %8.1f%%  gpu=cpu bits %s\n", h,
-                  static_cast<double>(cpu.steps) / loop_population, gpu.steps_per_s(), cpu.steps_per_s(),
-                  phys.steps_per_s(), 100.0 * gpu_of_phys, 100.0 * cpu_of_phys, same ? "yes" : "NO");
-      rows.push_back({{"hidden", h},
-                      {"episodes", loop_population},
-                      {"threads", most},
-                      {"shards", evo::sim::kControllerShards},
-                      {"steps", cpu.steps},
-                      {"gpu_loop", {{"wall_s", gpu.wall_s}, {"walls_s", gpu.walls}, {"steps_per_s", gpu.steps_per_s()}}},
-                      {"cpu_controllers", {{"wall_s", cpu.wall_s}, {"walls_s", cpu.walls}, {"steps_per_s", cpu.steps_per_s()}}},
-                      {"physics_only", {{"wall_s", phys.wall_s}, {"walls_s", phys.walls}, {"steps_per_s", phys.steps_per_s()}}},
-                      {"gpu_loop_of_physics_only", gpu_of_phys},
-                      {"cpu_controllers_of_physics_only", cpu_of_phys},
-                      {"gpu_fitness_is_cpu_fitness", same}});
+      const auto of_phys = [&](double wall) { return wall > 0.0 ? phys.wall_s / wall : 0.0; };
+      std::printf("%6d %9.0f | %12.0f %12.0f %12.0f %12.0f | %7.1f%% %7.1f%% %7.1f%%  same bits %s\n", h,
+                  static_cast<double>(cpu.steps) / loop_population, gpu ? gpu->steps_per_s() : 0.0,
+                  replay.steps_per_s(), cpu.steps_per_s(), phys.steps_per_s(),
+                  gpu ? 100.0 * of_phys(gpu->wall_s) : 0.0, 100.0 * of_phys(replay.wall_s),
+                  100.0 * of_phys(cpu.wall_s), same ? "yes" : "NO");
+      const auto timing = [](double wall, const std::vector<double>& walls, double rate) {
+        return json{{"wall_s", wall}, {"walls_s", walls}, {"steps_per_s", rate}};
+      };
+      json row = {{"hidden", h},
+                  {"episodes", loop_population},
+                  {"threads", most},
+                  {"shards", evo::sim::kControllerShards},
+                  {"steps", cpu.steps},
+                  {"replay_loop", timing(replay.wall_s, replay.walls, replay.steps_per_s())},
+                  {"cpu_controllers", timing(cpu.wall_s, cpu.walls, cpu.steps_per_s())},
+                  {"physics_only", timing(phys.wall_s, phys.walls, phys.steps_per_s())},
+                  {"replay_loop_of_physics_only", of_phys(replay.wall_s)},
+                  {"cpu_controllers_of_physics_only", of_phys(cpu.wall_s)},
+                  {"same_bits", same}};
+      if (gpu) {
+        row["gpu_loop"] = timing(gpu->wall_s, gpu->walls, gpu->steps_per_s());
+        row["gpu_loop_of_physics_only"] = of_phys(gpu->wall_s);
+        row["gpu_controller_seconds"] = gpu->stats.controller_seconds;
+        row["gpu_transfer_seconds"] = gpu->stats.transfer_seconds;
+      } else {
+        row["gpu_loop_skipped"] = why_not;
+      }
+      rows.push_back(row);
     }
     std::printf(
-        "gpu loop = LockstepPool + the CUDA shard controllers (one world per robot); cpu ctrl = the Elman step "
-        "inside the workers (3.'s own loop); physics = its recorded actions replayed; x/phys = physics-only time / "
-        "x's time\n");
+        "robot-steps/s. gpu loop = LockstepPool + the CUDA shard controllers; replay loop = the same pool replaying "
+        "the recorded actions (barriers and one world per robot, no Elman step); cpu ctrl = the Elman step inside "
+        "the workers (3.'s own loop, one world per thread); physics = its recorded actions replayed there; x/ph = "
+        "physics-only time / x's time; same bits: gpu and replay fitness = cpu fitness\n");
     out["gpu_loop"] = {{"threads", most}, {"population", loop_population}, {"rows", rows}};
   }
 
