@@ -17,8 +17,9 @@ namespace evo::sim {
 // Shard slots of the GPU controller loop: one shard's controllers run while the workers step the other.
 inline constexpr int kControllerShards = 2;
 // placement auto picks the GPU when one Elman step costs a worker at least this share of the
-// physics time of a control step (docs/PHYSICS.md, "Placement").
-inline constexpr double kGpuControllerShare = 0.1;
+// physics time of a control step: about what the lockstep loop itself lost against the physics
+// alone on the H100 box (docs/PHYSICS.md, "Placement").
+inline constexpr double kGpuControllerShare = 0.3;
 
 // What placement auto measured and chose.
 struct PlacementChoice {
