@@ -177,6 +177,7 @@ std::string format_job(const v1::Job& job, double now) {
   items.add("genome", std::to_string(job.genome_length()) + " genes");
   items.add("backend", job.backend().empty() ? std::string("- (not started)")
                                              : job.backend() + (job.device().empty() ? "" : " (" + job.device() + ")"));
+  if (!job.controllers().empty()) items.add("controllers", job.controllers());
   items.add("state bytes", format_bytes(job.state_bytes()));
   items.add("created", format_time(job.created_at(), now));
   items.add("started", format_time(job.started_at(), now));

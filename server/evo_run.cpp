@@ -38,13 +38,15 @@ class RunPrinter final : public evo::jobs::RunHooks {
   RunPrinter(const evo::JobModel& m, std::string champion_path, int every)
       : m_(m), champion_path_(std::move(champion_path)), progress_(stdout, every) {}
 
-  void started(const std::string& backend, const std::string& device, std::uint64_t) override {
+  void started(const std::string& backend, const std::string& device, std::uint64_t,
+               const std::string& controllers) override {
     const std::string task = evo::is_robot_task(m_.kind) ? m_.spec.task + " (" + m_.robot->name + ", " +
                                                                std::to_string(m_.controller.hidden) + " hidden neurons)"
                                                          : std::string(evo::analytic_function_name(m_.task));
-    std::printf("evo-run: %s, %d genes, mu=%d lambda=%d, %lld generations, seed %llu, backend %s (%s)\n", task.c_str(),
-                m_.length, m_.mu, m_.lambda, static_cast<long long>(m_.generations),
-                static_cast<unsigned long long>(m_.seed), backend.c_str(), device.c_str());
+    std::printf("evo-run: %s, %d genes, mu=%d lambda=%d, %lld generations, seed %llu, backend %s (%s)%s\n",
+                task.c_str(), m_.length, m_.mu, m_.lambda, static_cast<long long>(m_.generations),
+                static_cast<unsigned long long>(m_.seed), backend.c_str(), device.c_str(),
+                controllers.empty() ? "" : (", controllers on the " + controllers).c_str());
   }
 
   evo::Status generation_done(const evo::v1::GenerationReport& r) override {

@@ -72,16 +72,19 @@ class JobManager::Hooks final : public RunHooks {
  public:
   Hooks(JobManager& manager, std::shared_ptr<Entry> entry) : m_(manager), entry_(std::move(entry)) {}
 
-  void started(const std::string& backend, const std::string& device, std::uint64_t state_bytes) override {
+  void started(const std::string& backend, const std::string& device, std::uint64_t state_bytes,
+               const std::string& controllers) override {
     const WakeWatchers wake(m_);
     std::lock_guard lock(m_.mu_);
     v1::Job& job = entry_->job;
     job.set_backend(backend);
     job.set_device(device);
     job.set_state_bytes(state_bytes);
+    job.set_controllers(controllers);
     if (!job.has_started_at()) *job.mutable_started_at() = TimeUtil::GetCurrentTime();
     entry_->allocated = true;
-    spdlog::info("{}: running on {} ({}), {} bytes of state", job.id(), backend, device, state_bytes);
+    spdlog::info("{}: running on {} ({}), {} bytes of state{}", job.id(), backend, device, state_bytes,
+                 controllers.empty() ? "" : ", controllers on the " + controllers);
     m_.changed(*entry_);
     m_.save(*entry_).is_ok();  // a record that lags is rewritten at the next change
   }

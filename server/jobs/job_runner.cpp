@@ -53,7 +53,8 @@ Expected<RunResult> run_job(const RunSetup& setup, RunHooks& hooks) {
   auto made = es::make_engine(run_model, {}, walk.get());
   if (!made) return made.status();
   es::Engine& engine = **made;
-  hooks.started(engine.backend(), engine.device(), es::state_bytes(es::es_constants(m)));
+  hooks.started(engine.backend(), engine.device(), es::state_bytes(es::es_constants(m)),
+                walk ? placement_name(walk->placement()) : "");
 
   const Clock::time_point run_start = Clock::now();
   const auto running = [&] { return setup.running_seconds + seconds_since(run_start); };

@@ -32,8 +32,10 @@ struct RunSetup {
 class RunHooks {
  public:
   virtual ~RunHooks() = default;
-  // The engine is ready on `backend` ("cpu" or "cuda"), on `device`, holding `state_bytes`.
-  virtual void started(const std::string& backend, const std::string& device, std::uint64_t state_bytes) = 0;
+  // The engine is ready on `backend` ("cpu" or "cuda"), on `device`, holding `state_bytes`;
+  // `controllers`: where a robot task's controllers run ("cpu" or "gpu"), empty otherwise.
+  virtual void started(const std::string& backend, const std::string& device, std::uint64_t state_bytes,
+                       const std::string& controllers) = 0;
   // A generation has finished.
   virtual Status generation_done(const v1::GenerationReport& report) = 0;
   // The state after `snapshot.generation`, with the champion file of that moment when the

@@ -482,6 +482,19 @@ TEST(Champion, TheLineSaysWhatWasWritten) {
 
 // --- JSON output ---
 
+TEST(Status, ARobotJobSaysWhereItsControllersRunAndAnAnalyticOneDoesNot) {
+  v1::Job job;
+  job.set_id("job-000001");
+  job.set_backend("cuda");
+  job.set_device("NVIDIA H100 80GB HBM3");
+  EXPECT_EQ(format_job(job, 0.0).find("controllers"), std::string::npos) << format_job(job, 0.0);
+  job.set_controllers("gpu");
+  const std::string text = format_job(job, 0.0);
+  const std::size_t at = text.find("controllers");
+  ASSERT_NE(at, std::string::npos) << text;
+  EXPECT_NE(text.substr(at, text.find('\n', at) - at).find("gpu"), std::string::npos) << text;
+}
+
 TEST(Json, OutputKeepsPresenceAndTheProtosFieldNames) {
   const auto spec = preset("humanoid-walk");
   ASSERT_TRUE(spec);

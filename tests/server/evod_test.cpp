@@ -413,6 +413,7 @@ TEST_F(Evod, CudaJobKilledMidRunEndsAsTheCpuReference) {
     const v1::Job running = wait_for(evod, id, [](const v1::Job& j) { return j.generation() >= 1200; });
     EXPECT_EQ(running.backend(), "cuda");
     EXPECT_EQ(running.device(), device->name);
+    EXPECT_TRUE(running.controllers().empty());  // an analytic task has none
     v1::ServerInfo info;
     ASSERT_TRUE(evod.stub().GetServerInfo(context_for(10).get(), {}, &info).ok());
     EXPECT_EQ(info.device_name(), device->name);
@@ -488,12 +489,15 @@ TEST_F(Evod, CancelStopsAJobForGoodAndKeepsItsChampion) {
 }
 
 // Runs a small robot job to its end; its champion must replay to its recorded fitness.
-Watched run_robot_job(EvodProcess& evod, const v1::JobSpec& spec, int episodes_per_generation) {
+// The CPU backend on every machine (sim_cuda_test covers robot jobs on CUDA).
+Watched run_robot_job(EvodProcess& evod, v1::JobSpec spec, int episodes_per_generation) {
+  spec.set_backend("cpu");
   const v1::Job job = submit(evod, spec);
   const Watched all = watch(evod, job.id(), 0);
   EXPECT_TRUE(all.status.ok()) << all.status.error_message();
   EXPECT_EQ(all.records.back().state(), v1::JOB_STATE_SUCCEEDED) << all.records.back().message();
   EXPECT_EQ(all.records.back().backend(), "cpu");
+  EXPECT_EQ(all.records.back().controllers(), "cpu");  // placement auto on the CPU backend
   EXPECT_EQ(all.reports.size(), static_cast<std::size_t>(spec.budget().generations() + 1));
   for (const auto& r : all.reports) {
     EXPECT_EQ(r.episodes(), episodes_per_generation) << "generation " << r.generation();
