@@ -183,20 +183,15 @@ struct PoolRun {
   double mean_steps() const { return stats.episodes ? static_cast<double>(stats.steps) / stats.episodes : 0.0; }
 };
 
-// `repeats` evaluate() calls of the same batch on one pool (built before the clock starts).
-PoolRun pool_run(const RobotModel& model, const PhysicsParams& params, int threads, const Genomes& g, int count,
-                 const WalkParams& walk, int repeats) {
-  auto pool = WorkerPool::create(model, params, threads);
-  if (!pool) fail("WorkerPool::create(" + std::to_string(threads) + "): " + pool.status().message());
-  PoolRun r;
-  r.threads = threads;
-  r.episodes = count;
+// Times `repeats` calls of evaluate(fitness, stats), which fills both, into r: every wall time,
+// their median, the first call's fitness and stats, and whether every call gave its bits and steps.
+template <class Evaluate>
+void time_repeats(int repeats, int count, PoolRun& r, Evaluate evaluate) {
   std::vector<float> fitness(static_cast<std::size_t>(count), 0.0f);
   for (int k = 0; k < repeats; ++k) {
     EpisodeStats stats;
     const auto t0 = Clock::now();
-    check((*pool)->evaluate(g.shape, g.genes.data(), g.stride, g.rows.data(), count, walk, fitness.data(), &stats),
-          "evaluate");
+    evaluate(fitness.data(), &stats);
     r.walls.push_back(seconds_since(t0));
     if (k == 0) {
       r.fitness = fitness;
@@ -206,6 +201,19 @@ PoolRun pool_run(const RobotModel& model, const PhysicsParams& params, int threa
     }
   }
   r.wall_s = median(r.walls);
+}
+
+// `repeats` evaluate() calls of the same batch on one pool (built before the clock starts).
+PoolRun pool_run(const RobotModel& model, const PhysicsParams& params, int threads, const Genomes& g, int count,
+                 const WalkParams& walk, int repeats) {
+  auto pool = WorkerPool::create(model, params, threads);
+  if (!pool) fail("WorkerPool::create(" + std::to_string(threads) + "): " + pool.status().message());
+  PoolRun r;
+  r.threads = threads;
+  r.episodes = count;
+  time_repeats(repeats, count, r, [&](float* fitness, EpisodeStats* stats) {
+    check((*pool)->evaluate(g.shape, g.genes.data(), g.stride, g.rows.data(), count, walk, fitness, stats), "evaluate");
+  });
   return r;
 }
 
@@ -365,35 +373,18 @@ double elman_us(const Genomes& g, int sensors, int calls) {
 
 // ---- the GPU controller loop --------------------------------------------------------------
 
-struct LoopRun {
-  double wall_s = 0.0;  // median over the repeats
-  std::vector<double> walls;
-  bool repeats_identical = true;
-  EpisodeStats stats;
-  std::vector<float> fitness;
-  double steps_per_s() const { return wall_s > 0.0 ? static_cast<double>(stats.steps) / wall_s : 0.0; }
-};
-
 // `repeats` timed evaluations of one batch on a lockstep pool, after an untimed one that builds
 // the worlds.
-LoopRun lockstep_runs(evo::sim::LockstepPool& pool, evo::control::ShardController& controllers,
+PoolRun lockstep_runs(evo::sim::LockstepPool& pool, evo::control::ShardController& controllers,
                       const evo::tasks::GenomeBatch& batch, const WalkParams& walk, int repeats) {
-  LoopRun r;
+  PoolRun r;
+  r.threads = pool.threads();
+  r.episodes = batch.count;
   std::vector<float> fitness(static_cast<std::size_t>(batch.count), 0.0f);
   check(pool.evaluate(controllers, batch, walk, fitness.data(), nullptr), "lockstep evaluate");
-  for (int k = 0; k < repeats; ++k) {
-    EpisodeStats stats;
-    const auto t0 = Clock::now();
-    check(pool.evaluate(controllers, batch, walk, fitness.data(), &stats), "lockstep evaluate");
-    r.walls.push_back(seconds_since(t0));
-    if (k == 0) {
-      r.fitness = fitness;
-      r.stats = stats;
-    } else if (!same_bits(fitness.data(), r.fitness.data(), fitness.size()) || stats.steps != r.stats.steps) {
-      r.repeats_identical = false;
-    }
-  }
-  r.wall_s = median(r.walls);
+  time_repeats(repeats, batch.count, r, [&](float* f, EpisodeStats* stats) {
+    check(pool.evaluate(controllers, batch, walk, f, stats), "lockstep evaluate");
+  });
   return r;
 }
 
@@ -443,7 +434,7 @@ class ReplayControllers final : public evo::control::ShardController {
 };
 
 // The GPU controllers over the genomes (uploaded to the device once), or why they cannot run.
-std::optional<LoopRun> gpu_loop_runs([[maybe_unused]] evo::sim::LockstepPool& pool, const Genomes& g, int count,
+std::optional<PoolRun> gpu_loop_runs([[maybe_unused]] evo::sim::LockstepPool& pool, const Genomes& g, int count,
                                      [[maybe_unused]] const WalkParams& walk, [[maybe_unused]] int repeats,
                                      std::string& why_not) {
   auto controllers = evo::control::make_cuda_shard_controller(g.shape, count, evo::sim::kControllerShards);
@@ -463,7 +454,7 @@ std::optional<LoopRun> gpu_loop_runs([[maybe_unused]] evo::sim::LockstepPool& po
   }
   const evo::tasks::GenomeBatch batch{d_genes, static_cast<int>(g.stride), static_cast<int>(g.shape.genome_length()),
                                       d_rows, count};
-  LoopRun r = lockstep_runs(pool, **controllers, batch, walk, repeats);
+  PoolRun r = lockstep_runs(pool, **controllers, batch, walk, repeats);
   cudaFree(d_genes);
   cudaFree(d_rows);
   return r;
@@ -857,7 +848,7 @@ int main(int argc, char** argv) {
       const ElmanShape net{S, h, A};
       const Genomes g = random_genomes(net, loop_population, weight_scale, seed);
       std::string why_not;
-      const std::optional<LoopRun> gpu = gpu_loop_runs(**pool, g, loop_population, walk, repeats, why_not);
+      const std::optional<PoolRun> gpu = gpu_loop_runs(**pool, g, loop_population, walk, repeats, why_not);
       if (!gpu) std::printf("%6d gpu loop skipped: %s\n", h, why_not.c_str());
       std::vector<std::vector<float>> actions;
       const OwnRun cpu = own_runs(repeats, model, defaults, most, g, loop_population, walk, &actions, nullptr);
@@ -865,7 +856,7 @@ int main(int argc, char** argv) {
       ReplayControllers replayers(net, loop_population, evo::sim::kControllerShards, actions);
       const evo::tasks::GenomeBatch host_batch{g.genes.data(), static_cast<int>(g.stride),
                                                static_cast<int>(net.genome_length()), g.rows.data(), loop_population};
-      const LoopRun replay = lockstep_runs(**pool, replayers, host_batch, walk, repeats);
+      const PoolRun replay = lockstep_runs(**pool, replayers, host_batch, walk, repeats);
       const std::vector<float> f_cpu = cpu.fitness();
       const bool gpu_same = !gpu || (same_bits(gpu->fitness.data(), f_cpu.data(), f_cpu.size()) &&
                                      gpu->stats.steps == cpu.steps && gpu->repeats_identical);
