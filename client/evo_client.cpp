@@ -348,9 +348,9 @@ std::vector<std::string> preset_names() { return {"humanoid-walk", "humanoid-goa
 
 Expected<v1::JobSpec> preset(std::string_view name) {
   v1::JobSpec spec;
-  if (name == "humanoid-walk") {
+  if (name == "humanoid-walk" || name == "humanoid-goal") {
     // the paper's humanoid walk with its ES parameters, sized to finish in about two minutes on a 2-core machine
-    spec.set_name("humanoid-walk");
+    spec.set_name(std::string(name));
     spec.set_task("walk");
     spec.mutable_walk()->set_robot("humanoid");
     spec.mutable_walk()->set_hidden(16);
@@ -359,20 +359,11 @@ Expected<v1::JobSpec> preset(std::string_view name) {
     spec.mutable_es()->set_population(100);
     spec.mutable_budget()->set_generations(100);
     spec.set_seed(1);
-    return spec;
-  }
-  if (name == "humanoid-goal") {
-    // the goal task on the same humanoid: three destinations 2-5 m away, sensed only by bearing and distance
-    spec.set_name("humanoid-goal");
-    spec.set_task("goal");
-    spec.mutable_walk()->set_robot("humanoid");
-    spec.mutable_walk()->set_hidden(16);
-    spec.mutable_walk()->set_seconds(10.0f);
-    spec.mutable_walk()->set_control_every(2);
-    spec.mutable_goal()->set_trials(3);
-    spec.mutable_es()->set_population(100);
-    spec.mutable_budget()->set_generations(100);
-    spec.set_seed(1);
+    if (name == "humanoid-goal") {
+      // the goal task on the same humanoid: three destinations 2-5 m away, sensed only by bearing and distance
+      spec.set_task("goal");
+      spec.mutable_goal()->set_trials(3);
+    }
     return spec;
   }
   if (name == "sphere") {
