@@ -81,9 +81,11 @@ TEST(JobSpec, GoalAddsItsSensorsAndDrawsOneDestinationPerTrialInTheRing) {
   EXPECT_LT(ahead, 29);
   // a pure function of the seed
   const auto again = compile_job(s);
+  ASSERT_TRUE(again) << again.status().message();
   EXPECT_EQ(std::memcmp(again->destinations.data(), m->destinations.data(), 40 * sizeof(Destination)), 0);
   s.seed = 2;
   const auto other = compile_job(s);
+  ASSERT_TRUE(other) << other.status().message();
   EXPECT_NE(std::memcmp(other->destinations.data(), m->destinations.data(), 40 * sizeof(Destination)), 0);
 }
 

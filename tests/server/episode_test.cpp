@@ -235,7 +235,8 @@ TEST_F(EpisodeTest, GoalFitnessIsTheMeanOverTrialsAtAnyThreadCount) {
         EXPECT_LT(std::abs(r->fitness), 0.01f) << "standing still closes nothing";
       }
     }
-    expect[i] = mean_over_trials(trials.data(), 3);
+    // the mean of the three trials, in trial order, in double
+    expect[i] = static_cast<float>((static_cast<double>(trials[0]) + trials[1] + trials[2]) / 3.0);
   }
   for (int threads : {1, 3}) {
     auto pool = WorkerPool::create(humanoid_, PhysicsParams{}, threads);

@@ -490,7 +490,7 @@ TEST_F(Evod, CancelStopsAJobForGoodAndKeepsItsChampion) {
 
 // Runs a small robot job to its end; its champion must replay to its recorded fitness.
 // The CPU backend on every machine (sim_cuda_test covers robot jobs on CUDA).
-Watched run_robot_job(EvodProcess& evod, v1::JobSpec spec, int episodes_per_generation) {
+void run_robot_job(EvodProcess& evod, v1::JobSpec spec, int episodes_per_generation) {
   spec.set_backend("cpu");
   const v1::Job job = submit(evod, spec);
   const Watched all = watch(evod, job.id(), 0);
@@ -501,14 +501,17 @@ Watched run_robot_job(EvodProcess& evod, v1::JobSpec spec, int episodes_per_gene
   EXPECT_EQ(all.reports.size(), static_cast<std::size_t>(spec.budget().generations() + 1));
   for (const auto& r : all.reports) {
     EXPECT_EQ(r.episodes(), episodes_per_generation) << "generation " << r.generation();
-    EXPECT_GT(r.physics_steps(), 0);
+    // at least one step an episode, at most its time limit of 5 ms steps
+    EXPECT_GE(r.physics_steps(), episodes_per_generation) << "generation " << r.generation();
+    EXPECT_LE(r.physics_steps(), episodes_per_generation * std::llround(spec.walk().seconds() / 0.005))
+        << "generation " << r.generation();
     EXPECT_GT(r.physics_seconds(), 0.0);
   }
   const Download d = download(evod, job.id());
   EXPECT_TRUE(d.status.ok()) << d.status.error_message();
   const auto champion = parse_champion(d.bytes, "download");
   EXPECT_TRUE(champion) << champion.status().message();
-  if (!champion) return all;
+  if (!champion) return;
   EXPECT_NE(d.bytes.find("\"controller\""), std::string::npos);  // the file says what the genome is
   const auto replayed = replay_champion(*champion, "");
   EXPECT_TRUE(replayed) << replayed.status().message();
@@ -516,7 +519,6 @@ Watched run_robot_job(EvodProcess& evod, v1::JobSpec spec, int episodes_per_gene
     EXPECT_TRUE(replayed->identical);
     EXPECT_TRUE(same_bits(replayed->fitness, all.records.back().best_fitness()));
   }
-  return all;
 }
 
 TEST_F(Evod, WalkJobReportsItsEpisodesAndItsChampionReplaysToItsFitness) {
@@ -529,8 +531,7 @@ TEST_F(Evod, WalkJobReportsItsEpisodesAndItsChampionReplaysToItsFitness) {
   spec.mutable_walk()->set_seconds(0.5f);
   spec.mutable_es()->set_population(4);
   spec.mutable_budget()->set_generations(2);
-  const Watched all = run_robot_job(evod, spec, 4);                         // mu at generation 0, lambda = mu after
-  for (const auto& r : all.reports) EXPECT_LE(r.physics_steps(), 4 * 100);  // 0.5 s of 5 ms steps, or a fall
+  run_robot_job(evod, spec, 4);  // mu at generation 0, lambda = mu after
 }
 
 TEST_F(Evod, GoalJobRunsEveryTrialAndItsChampionReplaysToItsFitness) {

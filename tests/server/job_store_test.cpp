@@ -73,9 +73,16 @@ TEST(JobStore, RecoveryCutsALiveJobBackToItsCheckpoint) {
   auto latest = (*reopened)->load_champion(id, std::nullopt);
   ASSERT_TRUE(latest);
   EXPECT_EQ(latest->first, 5);
+  const auto first = (*reopened)->load_champion(id, 0);
+  ASSERT_TRUE(first);
+  EXPECT_EQ(first->first, 0);  // kept
+  const auto as_of_9 = (*reopened)->load_champion(id, 9);
+  ASSERT_TRUE(as_of_9);
+  EXPECT_EQ(as_of_9->first, 5);  // generation 9's file is gone
   // and the cut is durable: a second recovery finds the same
   auto again = JobStore::open(dir.path()).value()->recover();
   ASSERT_TRUE(again);
+  ASSERT_EQ(again->size(), 1u);
   EXPECT_EQ((*again)[0].history.size(), 6u);
 }
 
@@ -115,6 +122,7 @@ TEST(JobStore, AJobWithoutAUsableCheckpointStartsAgainWithAnEmptyHistory) {
   ASSERT_TRUE(write_file_atomically(path, bytes).is_ok());
   auto jobs = JobStore::open(dir.path()).value()->recover();
   ASSERT_TRUE(jobs) << jobs.status().message();
+  ASSERT_EQ(jobs->size(), 1u);
   EXPECT_EQ((*jobs)[0].checkpoint_generation, -1);
   EXPECT_TRUE((*jobs)[0].history.empty());
   EXPECT_EQ((*jobs)[0].job.state(), v1::JOB_STATE_RUNNING);  // still live: evod queues it again

@@ -71,11 +71,16 @@ TEST(WalkTask, BackendsAndPlacementsResolveOrAreRefusedClearly) {
     EXPECT_TRUE(model) << model.status().message();
     return es::resolve_backend(*model, device);
   };
-  EXPECT_EQ(*resolve(Backend::kAuto, Placement::kAuto, false), Backend::kCpu);
-  EXPECT_EQ(*resolve(Backend::kAuto, Placement::kAuto, true), Backend::kCuda);
-  EXPECT_EQ(*resolve(Backend::kAuto, Placement::kGpu, true), Backend::kCuda);
-  EXPECT_EQ(*resolve(Backend::kCuda, Placement::kCpu, true), Backend::kCuda);
-  EXPECT_EQ(*resolve(Backend::kCpu, Placement::kAuto, true), Backend::kCpu);
+  const auto expect_backend = [&](Backend backend, Placement placement, bool device, Backend want) {
+    const auto got = resolve(backend, placement, device);
+    ASSERT_TRUE(got) << got.status().message();
+    EXPECT_EQ(*got, want);
+  };
+  expect_backend(Backend::kAuto, Placement::kAuto, false, Backend::kCpu);
+  expect_backend(Backend::kAuto, Placement::kAuto, true, Backend::kCuda);
+  expect_backend(Backend::kAuto, Placement::kGpu, true, Backend::kCuda);
+  expect_backend(Backend::kCuda, Placement::kCpu, true, Backend::kCuda);
+  expect_backend(Backend::kCpu, Placement::kAuto, true, Backend::kCpu);
 
   const auto gpu_on_cpu = resolve(Backend::kCpu, Placement::kGpu, true);
   ASSERT_FALSE(gpu_on_cpu);
@@ -103,7 +108,7 @@ TEST(WalkTask, AutoPlacementFollowsTheMeasuredControllerCost) {
     EXPECT_TRUE(model) << model.status().message();
     auto choice = choose_placement(*model, backend);
     EXPECT_TRUE(choice) << choice.status().message();
-    return *choice;
+    return choice ? *choice : PlacementChoice{};
   };
   const PlacementChoice tiny = choose(1, Backend::kCuda);
   EXPECT_EQ(tiny.placement, Placement::kCpu) << tiny.controller_us << " us vs " << tiny.physics_us << " us";
