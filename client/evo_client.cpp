@@ -9,6 +9,7 @@
 #include <utility>
 
 #include "evo/atomic_file.hpp"
+#include "evo/robot.hpp"
 #include "evo/sha256.hpp"
 
 namespace evo::client {
@@ -31,8 +32,6 @@ std::string upper(std::string_view s) {
 void set_call_deadline(grpc::ClientContext* context) {
   context->set_deadline(std::chrono::system_clock::now() + Client::kCallTimeout);
 }
-
-constexpr std::size_t kMaxRobotFileBytes = std::size_t{1} << 20;  // evo.proto: WalkSpec.robot_file
 
 }  // namespace
 

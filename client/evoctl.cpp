@@ -35,6 +35,9 @@ struct Common {
   bool json = false;
 };
 
+// A client of the server that --server, $EVO_SERVER or the default names.
+Client connect_to(const Common& common) { return evo::client::connect(evo::client::server_address(common.server)); }
+
 double now_seconds() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
@@ -208,7 +211,7 @@ int main(int argc, char** argv) {
       command = [&] {
         auto spec = evo::client::build_job_spec(job_file, preset_name, flags);
         if (!spec) return fail(spec.status());
-        Client client = evo::client::connect(evo::client::server_address(common.server));
+        Client client = connect_to(common);
         v1::Job job;
         if (grpc::Status s = client.submit_job(*spec, &job); !s.ok()) return fail(s, client);
         if (common.json)
@@ -250,7 +253,7 @@ int main(int argc, char** argv) {
           (*request.mutable_labels())[label->first] = label->second;
         }
         request.set_page_size(page_size);
-        Client client = evo::client::connect(evo::client::server_address(common.server));
+        Client client = connect_to(common);
         v1::ListJobsResponse response;
         if (grpc::Status s = client.list_jobs(request, list_all, &response); !s.ok()) return fail(s, client);
         if (common.json) {
@@ -273,7 +276,7 @@ int main(int argc, char** argv) {
     sub->add_option("JOB", job_id, "job id, e.g. job-000001")->required();
     sub->callback([&] {
       command = [&] {
-        Client client = evo::client::connect(evo::client::server_address(common.server));
+        Client client = connect_to(common);
         v1::Job job;
         if (grpc::Status s = client.get_job(job_id, &job); !s.ok()) return fail(s, client);
         if (common.json)
@@ -300,7 +303,7 @@ int main(int argc, char** argv) {
     sub->add_option("--every", every, "off a terminal: a progress line every N generations")->capture_default_str();
     sub->callback([&, from] {
       command = [&, from] {
-        Client client = evo::client::connect(evo::client::server_address(common.server));
+        Client client = connect_to(common);
         // live by default: a long job's history is not replayed line by line
         std::int64_t start = from_generation;
         if (from->count() == 0) {
@@ -323,7 +326,7 @@ int main(int argc, char** argv) {
     sub->add_option("--from", from_generation, "first generation")->check(CLI::NonNegativeNumber);
     sub->callback([&] {
       command = [&] {
-        Client client = evo::client::connect(evo::client::server_address(common.server));
+        Client client = connect_to(common);
         v1::GetHistoryResponse history;
         if (grpc::Status s = client.get_history(job_id, from_generation, &history); !s.ok()) return fail(s, client);
         if (common.json) {
@@ -353,7 +356,7 @@ int main(int argc, char** argv) {
     sub->add_option("JOB", job_id, "job id")->required();
     sub->callback([&, call = call] {
       command = [&, call] {
-        Client client = evo::client::connect(evo::client::server_address(common.server));
+        Client client = connect_to(common);
         return change_state(client, call, job_id, common.json);
       };
     });
@@ -372,7 +375,7 @@ int main(int argc, char** argv) {
     sub->callback([&] {
       command = [&] {
         const std::string path = output_path.empty() ? job_id + ".champion.json" : output_path;
-        Client client = evo::client::connect(evo::client::server_address(common.server));
+        Client client = connect_to(common);
         v1::DownloadChampionRequest request;
         request.set_id(job_id);
         if (champion_generation) request.set_generation(*champion_generation);
@@ -435,7 +438,7 @@ int main(int argc, char** argv) {
     add_common(sub, common);
     sub->callback([&] {
       command = [&] {
-        Client client = evo::client::connect(evo::client::server_address(common.server));
+        Client client = connect_to(common);
         v1::ServerInfo info;
         if (grpc::Status s = client.get_server_info(&info); !s.ok()) return fail(s, client);
         if (common.json)

@@ -8,6 +8,7 @@
 #include <ctime>
 #include <vector>
 
+#include "evo/job_spec.hpp"
 #include "evo_client.hpp"
 
 namespace evo::client {
@@ -70,7 +71,10 @@ class KeyValues {
   std::vector<std::string> values_;
 };
 
-std::string task_of(const v1::JobSpec& spec) { return spec.task().empty() ? "sphere" : spec.task(); }
+// the defaults of the fields a spec leaves unset (the ones evo.proto names)
+const JobSpec kDefaults;
+
+std::string task_of(const v1::JobSpec& spec) { return spec.task().empty() ? kDefaults.task : spec.task(); }
 
 std::string gen_budget(const v1::Job& job) {
   const std::string done = job.generation() < 0 ? "-" : std::to_string(job.generation());
@@ -125,18 +129,19 @@ std::string format_time(const google::protobuf::Timestamp& t, double now) {
 std::string spec_summary(const v1::JobSpec& spec, std::int64_t generations) {
   // unset fields at the defaults that evo.proto names
   const std::int64_t budget =
-      generations > 0 ? generations : (spec.budget().has_generations() ? spec.budget().generations() : 100);
-  const int mu = spec.es().has_population() ? spec.es().population() : 100;
+      generations > 0 ? generations
+                      : (spec.budget().has_generations() ? spec.budget().generations() : kDefaults.generations);
+  const int mu = spec.es().has_population() ? spec.es().population() : kDefaults.es.population;
   const int lambda = spec.es().has_offspring() && spec.es().offspring() != 0 ? spec.es().offspring() : mu;
   std::string text = task_of(spec);
   if (text == "walk") {
     if (!spec.walk().robot_file().empty())
       text += ", robot file (" + format_bytes(spec.walk().robot_file().size()) + ")";
     else
-      text += ", " + (spec.walk().robot().empty() ? std::string("humanoid") : spec.walk().robot());
-    text += ", " + std::to_string(spec.walk().has_hidden() ? spec.walk().hidden() : 16) + " hidden";
+      text += ", " + (spec.walk().robot().empty() ? kDefaults.walk.robot : spec.walk().robot());
+    text += ", " + std::to_string(spec.walk().has_hidden() ? spec.walk().hidden() : kDefaults.walk.hidden) + " hidden";
   } else {
-    text += ", " + std::to_string(spec.has_dimensions() ? spec.dimensions() : 30) + " genes";
+    text += ", " + std::to_string(spec.has_dimensions() ? spec.dimensions() : kDefaults.dimensions) + " genes";
   }
   text += ", " + std::to_string(mu);
   if (lambda != mu) text += "+" + std::to_string(lambda);
