@@ -62,8 +62,7 @@ class RunPrinter final : public evo::jobs::RunHooks {
   evo::Status checkpoint(const evo::es::Snapshot& snapshot, const std::string& champion_file, bool final) override {
     if (!final || champion_path_.empty()) return evo::Status::ok();
     if (champion_file.empty()) {
-      return evo::Status{evo::StatusCode::kFailedPrecondition,
-                         "no individual had a finite fitness; no champion written"};
+      return evo::failed_precondition("no individual had a finite fitness; no champion written");
     }
     EVO_RETURN_IF_ERROR(evo::write_file_atomically(champion_path_, champion_file));
     champion_line_ = "champion: fitness " + number(snapshot.champion.fitness) + " from generation " +

@@ -41,6 +41,7 @@ inline Status invalid_argument(std::string message) { return {StatusCode::kInval
 inline Status resource_exhausted(std::string message) { return {StatusCode::kResourceExhausted, std::move(message)}; }
 inline Status internal_error(std::string message) { return {StatusCode::kInternal, std::move(message)}; }
 inline Status unavailable(std::string message) { return {StatusCode::kUnavailable, std::move(message)}; }
+inline Status failed_precondition(std::string message) { return {StatusCode::kFailedPrecondition, std::move(message)}; }
 
 // The name of a status code, for messages and logs.
 const char* status_code_name(StatusCode code);

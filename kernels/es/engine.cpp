@@ -297,17 +297,17 @@ Expected<std::unique_ptr<Engine>> make_cpu_engine(const JobModel& m, TaskEvaluat
 }
 
 Expected<Backend> resolve_backend(const JobModel& m, bool have_device) {
-  const auto refuse = [](std::string message) { return Status{StatusCode::kFailedPrecondition, std::move(message)}; };
   const bool gpu_controllers = is_robot_task(m.kind) && m.spec.walk.placement == Placement::kGpu;
   if (gpu_controllers && m.backend == Backend::kCpu) {
-    return refuse(
+    return failed_precondition(
         "walk.placement = \"gpu\" runs the controllers beside the population in device memory, but backend = "
         "\"cpu\" keeps it on the host: use backend \"cuda\" or \"auto\", or placement \"cpu\" or \"auto\"");
   }
   if ((m.backend == Backend::kCuda || gpu_controllers) && !have_device) {
-    return refuse(std::string(m.backend == Backend::kCuda ? "backend = \"cuda\"" : "walk.placement = \"gpu\"") +
-                  ", but this machine has no usable CUDA device (backends of this build: " + compiled_backends() +
-                  "): use " + (m.backend == Backend::kCuda ? "backend" : "placement") + " \"cpu\" or \"auto\"");
+    return failed_precondition(
+        std::string(m.backend == Backend::kCuda ? "backend = \"cuda\"" : "walk.placement = \"gpu\"") +
+        ", but this machine has no usable CUDA device (backends of this build: " + compiled_backends() + "): use " +
+        (m.backend == Backend::kCuda ? "backend" : "placement") + " \"cpu\" or \"auto\"");
   }
   if (m.backend == Backend::kAuto) return have_device ? Backend::kCuda : Backend::kCpu;
   return m.backend;
@@ -317,14 +317,13 @@ Expected<std::unique_ptr<Engine>> make_engine(const JobModel& m, const LaunchSha
   auto backend = resolve_backend(m, cuda_device_available());
   if (!backend) return backend.status();
   if (is_robot_task(m.kind) && evaluator == nullptr) {
-    return Status{StatusCode::kFailedPrecondition,
-                  "the " + m.spec.task + " task needs a physics evaluator (server/sim)"};
+    return failed_precondition("the " + m.spec.task + " task needs a physics evaluator (server/sim)");
   }
   TaskEvaluator* robots = is_robot_task(m.kind) ? evaluator : nullptr;
   if (*backend == Backend::kCuda) return make_cuda_engine(m, shape, robots);
   if (robots != nullptr && robots->reads_device_genomes()) {
-    return Status{StatusCode::kFailedPrecondition,
-                  "the CPU backend holds the genomes on the host, but the evaluator reads them on the device"};
+    return failed_precondition(
+        "the CPU backend holds the genomes on the host, but the evaluator reads them on the device");
   }
   return make_cpu_engine(m, robots);
 }

@@ -52,7 +52,6 @@ using v1::state_name;
 
 Status not_found(const std::string& id) { return {StatusCode::kNotFound, "no job has id \"" + id + "\""}; }
 
-Status failed_precondition(const std::string& message) { return {StatusCode::kFailedPrecondition, message}; }
 
 // The record's fields that follow the generation reports.
 void record_progress(const v1::GenerationReport& report, v1::Job& job) {

@@ -239,9 +239,8 @@ Expected<std::pair<std::int64_t, std::string>> JobStore::load_champion(const std
     if (!as_of || g <= *as_of) pick = g;
   }
   if (!pick) {
-    return Status{StatusCode::kFailedPrecondition,
-                  as_of ? id + " has no champion kept at or before generation " + std::to_string(*as_of)
-                        : id + " has no champion yet"};
+    return failed_precondition(as_of ? id + " has no champion kept at or before generation " + std::to_string(*as_of)
+                                     : id + " has no champion yet");
   }
   auto bytes = read_file(dir + "/" + champion_name(*pick));
   if (!bytes) return bytes.status();

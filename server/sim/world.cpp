@@ -76,8 +76,8 @@ void on_ode_debug(int errnum, const char* msg, va_list ap) {
 }
 
 Status no_thread_physics(const char* what) {
-  return {StatusCode::kFailedPrecondition,
-          std::string(what) + ": this thread has no evo::sim::ThreadPhysics (construct one before any ODE call)"};
+  return failed_precondition(std::string(what) +
+                             ": this thread has no evo::sim::ThreadPhysics (construct one before any ODE call)");
 }
 
 // "field = value is out of range: must be in [lo, hi] unit", or ok
@@ -135,11 +135,11 @@ std::string last_ode_message() { return t_last_message; }
 
 ThreadPhysics::ThreadPhysics() {
   if (!g_ode_ready.load(std::memory_order_acquire)) {
-    status_ = {StatusCode::kFailedPrecondition, "ThreadPhysics: call evo::sim::init_ode_process() first"};
+    status_ = failed_precondition("ThreadPhysics: call evo::sim::init_ode_process() first");
     return;
   }
   if (t_physics != nullptr) {
-    status_ = {StatusCode::kFailedPrecondition, "ThreadPhysics: this thread already has one"};
+    status_ = failed_precondition("ThreadPhysics: this thread already has one");
     return;
   }
   if (dAllocateODEDataForThread(dAllocateMaskAll) == 0) {
