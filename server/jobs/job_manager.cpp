@@ -62,6 +62,15 @@ void record_progress(const v1::GenerationReport& report, v1::Job& job) {
   job.set_running_seconds(report.elapsed_seconds());
 }
 
+// The same fields before generation 0 is done.
+void clear_progress(v1::Job& job) {
+  job.set_generation(-1);
+  job.set_evaluations(0);
+  job.set_best_fitness(std::numeric_limits<float>::quiet_NaN());
+  job.set_best_generation(-1);
+  job.set_running_seconds(0.0);
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
@@ -217,11 +226,7 @@ Expected<std::unique_ptr<JobManager>> JobManager::open(const ManagerConfig& conf
         if (last) {
           record_progress(*last, job);
         } else {
-          job.set_generation(-1);
-          job.set_evaluations(0);
-          job.set_best_fitness(std::numeric_limits<float>::quiet_NaN());
-          job.set_best_generation(-1);
-          job.set_running_seconds(0.0);
+          clear_progress(job);
         }
         job.set_checkpoint_generation(resume_at);
         const std::string from = resume_at >= 0
@@ -311,10 +316,8 @@ Expected<v1::Job> JobManager::submit(const v1::JobSpec& wire) {
   job.set_id(store_->next_id());
   *job.mutable_spec() = wire;
   job.set_state(v1::JOB_STATE_QUEUED);
-  job.set_generation(-1);
+  clear_progress(job);
   job.set_generations_budget(model->generations);
-  job.set_best_fitness(std::numeric_limits<float>::quiet_NaN());
-  job.set_best_generation(-1);
   job.set_genome_length(model->length);
   job.set_state_bytes(bytes);
   job.set_checkpoint_generation(-1);
@@ -502,76 +505,70 @@ Expected<v1::ListJobsResponse> JobManager::list(const v1::ListJobsRequest& reque
 
 Expected<v1::Job> JobManager::cancel(const std::string& id) {
   const WakeWatchers wake(*this);
-  {
-    std::lock_guard lock(mu_);
-    auto found = find(id);
-    if (!found) return found.status();
-    Entry& e = **found;
-    if (is_final(e.job.state())) {
-      return failed_precondition(id + " has already ended (" + state_name(e.job.state()) + "): nothing to cancel");
-    }
-    if (e.running) {
-      e.stop = StopRequest::kCancel;
-      e.job.set_message("cancel requested: stops after the current generation");
-    } else {
-      e.job.set_message("cancelled while " + state_name(e.job.state()));
-      e.job.set_state(v1::JOB_STATE_CANCELLED);
-      *e.job.mutable_finished_at() = TimeUtil::GetCurrentTime();
-      EVO_RETURN_IF_ERROR(store_->sync_history(id));
-      spdlog::info("{}: {}", id, e.job.message());
-    }
-    EVO_RETURN_IF_ERROR(save(e));
-    if (is_final(e.job.state())) store_->drop_checkpoint(id).is_ok();
-    changed(e);
-    return e.job;
+  std::lock_guard lock(mu_);
+  auto found = find(id);
+  if (!found) return found.status();
+  Entry& e = **found;
+  if (is_final(e.job.state())) {
+    return failed_precondition(id + " has already ended (" + state_name(e.job.state()) + "): nothing to cancel");
   }
+  if (e.running) {
+    e.stop = StopRequest::kCancel;
+    e.job.set_message("cancel requested: stops after the current generation");
+  } else {
+    e.job.set_message("cancelled while " + state_name(e.job.state()));
+    e.job.set_state(v1::JOB_STATE_CANCELLED);
+    *e.job.mutable_finished_at() = TimeUtil::GetCurrentTime();
+    EVO_RETURN_IF_ERROR(store_->sync_history(id));
+    spdlog::info("{}: {}", id, e.job.message());
+  }
+  EVO_RETURN_IF_ERROR(save(e));
+  if (is_final(e.job.state())) store_->drop_checkpoint(id).is_ok();
+  changed(e);
+  return e.job;
 }
 
 Expected<v1::Job> JobManager::pause(const std::string& id) {
   const WakeWatchers wake(*this);
-  {
-    std::lock_guard lock(mu_);
-    auto found = find(id);
-    if (!found) return found.status();
-    Entry& e = **found;
-    if (e.job.state() != v1::JOB_STATE_QUEUED && e.job.state() != v1::JOB_STATE_RUNNING) {
-      return failed_precondition(id + " is " + state_name(e.job.state()) + ": only queued or running jobs pause");
-    }
-    if (e.running) {
-      if (e.stop != StopRequest::kNone) return failed_precondition(id + " is already stopping: " + e.job.message());
-      e.stop = StopRequest::kPause;
-      e.job.set_message("pause requested: stops after the current generation");
-    } else {
-      e.job.set_state(v1::JOB_STATE_PAUSED);
-      e.job.set_message("paused while queued");
-      spdlog::info("{}: paused while queued", id);
-    }
-    EVO_RETURN_IF_ERROR(save(e));
-    changed(e);
-    return e.job;
+  std::lock_guard lock(mu_);
+  auto found = find(id);
+  if (!found) return found.status();
+  Entry& e = **found;
+  if (e.job.state() != v1::JOB_STATE_QUEUED && e.job.state() != v1::JOB_STATE_RUNNING) {
+    return failed_precondition(id + " is " + state_name(e.job.state()) + ": only queued or running jobs pause");
   }
+  if (e.running) {
+    if (e.stop != StopRequest::kNone) return failed_precondition(id + " is already stopping: " + e.job.message());
+    e.stop = StopRequest::kPause;
+    e.job.set_message("pause requested: stops after the current generation");
+  } else {
+    e.job.set_state(v1::JOB_STATE_PAUSED);
+    e.job.set_message("paused while queued");
+    spdlog::info("{}: paused while queued", id);
+  }
+  EVO_RETURN_IF_ERROR(save(e));
+  changed(e);
+  return e.job;
 }
 
 Expected<v1::Job> JobManager::resume(const std::string& id) {
   const WakeWatchers wake(*this);
-  {
-    std::lock_guard lock(mu_);
-    auto found = find(id);
-    if (!found) return found.status();
-    Entry& e = **found;
-    if (e.job.state() != v1::JOB_STATE_PAUSED) {
-      return failed_precondition(id + " is " + state_name(e.job.state()) + ": only paused jobs resume");
-    }
-    e.job.set_state(v1::JOB_STATE_QUEUED);
-    e.job.set_message(e.job.checkpoint_generation() >= 0
-                          ? "resumed: continues from generation " + std::to_string(e.job.checkpoint_generation())
-                          : "resumed");
-    spdlog::info("{}: resumed", id);
-    EVO_RETURN_IF_ERROR(save(e));
-    changed(e);
-    schedule();
-    return e.job;
+  std::lock_guard lock(mu_);
+  auto found = find(id);
+  if (!found) return found.status();
+  Entry& e = **found;
+  if (e.job.state() != v1::JOB_STATE_PAUSED) {
+    return failed_precondition(id + " is " + state_name(e.job.state()) + ": only paused jobs resume");
   }
+  e.job.set_state(v1::JOB_STATE_QUEUED);
+  e.job.set_message(e.job.checkpoint_generation() >= 0
+                        ? "resumed: continues from generation " + std::to_string(e.job.checkpoint_generation())
+                        : "resumed");
+  spdlog::info("{}: resumed", id);
+  EVO_RETURN_IF_ERROR(save(e));
+  changed(e);
+  schedule();
+  return e.job;
 }
 
 Expected<v1::GetHistoryResponse> JobManager::history(const v1::GetHistoryRequest& request) const {
