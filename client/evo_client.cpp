@@ -318,12 +318,6 @@ Expected<v1::JobSpec> load_job_file(const std::string& path) {
   return spec;
 }
 
-bool is_robot_path(std::string_view robot) {
-  constexpr std::string_view kExtension = ".robot";
-  return robot.find('/') != std::string_view::npos ||
-         (robot.size() >= kExtension.size() && robot.substr(robot.size() - kExtension.size()) == kExtension);
-}
-
 Status set_robot(const std::string& robot, const std::filesystem::path& base_dir, v1::WalkSpec* walk) {
   if (!is_robot_path(robot)) {
     walk->set_robot(robot);

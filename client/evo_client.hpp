@@ -142,9 +142,6 @@ Expected<v1::JobSpec> parse_job_json(std::string_view json);
 // job file's directory and its text read into walk.robot_file, and walk.robot cleared.
 Expected<v1::JobSpec> load_job_file(const std::string& path);
 
-// Whether a robot name is the path of a robot file: it contains '/' or ends in ".robot".
-bool is_robot_path(std::string_view robot);
-
 // Sets the walk's robot: a built-in name into walk.robot, or the text of the file a path names (relative
 // paths against `base_dir`) into walk.robot_file; the other field is cleared.
 Status set_robot(const std::string& robot, const std::filesystem::path& base_dir, v1::WalkSpec* walk);

@@ -29,10 +29,9 @@ constexpr double kWalkWeightBound = 1.0;
 
 // Loads the robot and sizes the controller to it.
 Status compile_walk(const WalkSpec& w, bool goal, JobModel& m) {
-  const bool is_path = w.robot.find('/') != std::string::npos || w.robot.ends_with(".robot");
-  auto robot = !w.robot_file.empty() ? parse_robot(w.robot_file, "walk.robot_file")
-               : is_path             ? load_robot(w.robot)
-                                     : builtin_robot(w.robot);
+  auto robot = !w.robot_file.empty()   ? parse_robot(w.robot_file, "walk.robot_file")
+               : is_robot_path(w.robot) ? load_robot(w.robot)
+                                        : builtin_robot(w.robot);
   if (!robot) return robot.status();
   if (w.hidden < 1 || w.hidden > kMaxHidden) {
     return out_of_range("walk.hidden", w.hidden, "in [1, " + std::to_string(kMaxHidden) + "]");

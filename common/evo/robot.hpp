@@ -165,4 +165,9 @@ Expected<RobotModel> builtin_robot(std::string_view name);
 // Reads and parses a .robot file, naming `path` in its errors.
 Expected<RobotModel> load_robot(const std::string& path);
 
+// Whether a walk.robot names a robot file rather than a built-in robot: it contains '/' or ends in ".robot".
+inline bool is_robot_path(std::string_view robot) {
+  return robot.find('/') != std::string_view::npos || robot.ends_with(".robot");
+}
+
 }  // namespace evo

@@ -104,16 +104,6 @@ TEST(JobFile, AMissingJobFileIsALocalErrorNamingIt) {
   EXPECT_EQ(exit_code(spec.status()), kExitError);
 }
 
-TEST(JobFile, RobotPathsContainASlashOrEndInDotRobot) {
-  EXPECT_TRUE(is_robot_path("./humanoid"));
-  EXPECT_TRUE(is_robot_path("/abs/path"));
-  EXPECT_TRUE(is_robot_path("crab.robot"));
-  EXPECT_FALSE(is_robot_path("humanoid"));
-  EXPECT_FALSE(is_robot_path("quadruped"));
-  EXPECT_FALSE(is_robot_path(""));
-  EXPECT_FALSE(is_robot_path("robot"));
-}
-
 // --- presets and flags ---
 
 TEST(Presets, HumanoidWalkIsThePapersWalkSizedForASmallMachine) {

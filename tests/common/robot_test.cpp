@@ -27,6 +27,16 @@ const Body& body(const RobotModel& m, const char* name) {
   return m.bodies.at(std::max(i, 0));
 }
 
+TEST(Robot, PathsContainASlashOrEndInDotRobot) {
+  EXPECT_TRUE(is_robot_path("./humanoid"));
+  EXPECT_TRUE(is_robot_path("/abs/path"));
+  EXPECT_TRUE(is_robot_path("crab.robot"));
+  EXPECT_FALSE(is_robot_path("humanoid"));
+  EXPECT_FALSE(is_robot_path("quadruped"));
+  EXPECT_FALSE(is_robot_path(""));
+  EXPECT_FALSE(is_robot_path("robot"));
+}
+
 TEST(Robot, ShippedHumanoidHasThePapersStructure) {
   const auto m = load_shipped("humanoid.robot");
   ASSERT_TRUE(m) << m.status().message();
