@@ -265,9 +265,8 @@ TEST(Checkpoint, RestoreRefusesAnotherJobsSnapshotNamingTheField) {
   Snapshot lost = s;
   lost.spare_slot.clear();
   lost.spare_genes.clear();
-  if (!s.spare_slot.empty()) {
-    EXPECT_NE(restore_refusal(spec, lost).find("is missing from spare_slot"), std::string::npos);
-  }
+  ASSERT_FALSE(s.spare_slot.empty());  // the case has stale rows to lose
+  EXPECT_NE(restore_refusal(spec, lost).find("is missing from spare_slot"), std::string::npos);
   Snapshot cut = s;
   cut.plan_cut[1] = 8;
   EXPECT_EQ(restore_refusal(spec, cut), "snapshot: plan_cut[1] = 8 is not in [1, L = 7]");
