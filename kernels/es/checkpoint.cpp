@@ -89,6 +89,25 @@ std::string hex(std::uint64_t x) {
   return text;
 }
 
+// The scalar fields in file order, one by one (no struct padding reaches the file).
+template <class S, class F>
+void for_each_scalar(S& s, F f) {
+  f(s.generation);
+  f(s.champion.slot);
+  f(s.champion.fitness);
+  f(s.champion.generation);
+  f(s.stats.generation);
+  f(s.stats.evaluations);
+  f(s.stats.max);
+  f(s.stats.min);
+  f(s.stats.mean);
+  f(s.stats.std);
+  f(s.stats.finite);
+  f(s.stats.best_entry);
+  f(s.stats.best_ever);
+  f(s.stats.best_ever_generation);
+}
+
 // The arrays in file order, with their names.
 template <class S, class F>
 void for_each_array(S& s, F f) {
@@ -119,7 +138,8 @@ std::uint64_t fnv1a64(std::string_view bytes) {
 
 std::string encode_checkpoint(const Snapshot& s) {
   // header, with the size known in advance
-  std::size_t size = kHeaderBytes + 8 + 16 + 60 + kChecksumBytes;
+  std::size_t size = kHeaderBytes + kChecksumBytes;
+  for_each_scalar(s, [&](const auto& v) { size += sizeof v; });
   for_each_array(s, [&](const char*, const auto& a) { size += 8 + a.size() * sizeof(a[0]); });
   Writer w(size);
   w.bytes().append(kCheckpointMagic, sizeof kCheckpointMagic);
@@ -127,22 +147,7 @@ std::string encode_checkpoint(const Snapshot& s) {
   w.put(std::uint32_t{0});
   w.put(static_cast<std::uint64_t>(size));
 
-  // scalars, field by field (no struct padding reaches the file)
-  w.put(s.generation);
-  w.put(s.champion.slot);
-  w.put(s.champion.fitness);
-  w.put(s.champion.generation);
-  const GenerationStats& t = s.stats;
-  w.put(t.generation);
-  w.put(t.evaluations);
-  w.put(t.max);
-  w.put(t.min);
-  w.put(t.mean);
-  w.put(t.std);
-  w.put(t.finite);
-  w.put(t.best_entry);
-  w.put(t.best_ever);
-  w.put(t.best_ever_generation);
+  for_each_scalar(s, [&](const auto& v) { w.put(v); });
 
   // arrays, then the checksum of everything before it
   for_each_array(s, [&](const char*, const auto& a) { w.put_array(a); });
@@ -193,11 +198,8 @@ Expected<Snapshot> decode_checkpoint(std::string_view bytes, const std::string& 
   // the snapshot
   Snapshot s;
   Reader r(bytes, kHeaderBytes, n - kChecksumBytes);
-  GenerationStats& t = s.stats;
-  const bool scalars = r.get(s.generation) && r.get(s.champion.slot) && r.get(s.champion.fitness) &&
-                       r.get(s.champion.generation) && r.get(t.generation) && r.get(t.evaluations) && r.get(t.max) &&
-                       r.get(t.min) && r.get(t.mean) && r.get(t.std) && r.get(t.finite) && r.get(t.best_entry) &&
-                       r.get(t.best_ever) && r.get(t.best_ever_generation);
+  bool scalars = true;
+  for_each_scalar(s, [&](auto& v) { scalars = scalars && r.get(v); });
   if (!scalars) return refuse("is malformed: it ends inside its scalar fields");
   Status arrays = Status::ok();
   for_each_array(s, [&](const char* field, auto& a) {
