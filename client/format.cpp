@@ -134,7 +134,7 @@ std::string spec_summary(const v1::JobSpec& spec, std::int64_t generations) {
   const int mu = spec.es().has_population() ? spec.es().population() : kDefaults.es.population;
   const int lambda = spec.es().has_offspring() && spec.es().offspring() != 0 ? spec.es().offspring() : mu;
   std::string text = task_of(spec);
-  if (text == "walk") {
+  if (text == "walk" || text == "goal") {
     if (!spec.walk().robot_file().empty())
       text += ", robot file (" + format_bytes(spec.walk().robot_file().size()) + ")";
     else

@@ -138,6 +138,7 @@ TEST(Presets, HumanoidGoalIsTheGoalTaskWithThreeTrials) {
   EXPECT_EQ(spec->walk().robot(), "humanoid");
   EXPECT_EQ(spec->goal().trials(), 3);
   EXPECT_FALSE(spec->goal().has_min_distance());  // the server's default
+  EXPECT_EQ(spec_summary(*spec, 0), "goal, humanoid, 16 hidden, 100 x 100 generations");
 }
 
 TEST(Presets, AnUnknownPresetListsTheKnownOnes) {
