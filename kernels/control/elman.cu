@@ -11,14 +11,17 @@ __global__ void elman_kernel(ElmanBatch b) {
   extern __shared__ float inputs[];  // [S + H + 1]: sensors, context (then hidden), 1
   const ElmanShape s = b.shape;
   const int r = static_cast<int>(blockIdx.x);
+  const std::int32_t row = b.rows[r];
+  if (row == kIdleRow) return;
   const int warp = static_cast<int>(threadIdx.x) / kSumLanes;
   const int warps = static_cast<int>(blockDim.x) / kSumLanes;
-  const float* w = b.genes + static_cast<std::int64_t>(b.rows[r]) * b.row_stride;
+  const float* w = b.genes + static_cast<std::int64_t>(row) * b.row_stride;
   float* context = b.context + static_cast<std::int64_t>(r) * s.hidden;
+  const bool fresh = b.fresh != nullptr && b.fresh[r];
   const int n_in = s.hidden_row();
   for (int k = static_cast<int>(threadIdx.x); k < n_in; k += static_cast<int>(blockDim.x)) {
     inputs[k] = k < s.inputs ? b.sensors[static_cast<std::int64_t>(r) * s.inputs + k]
-                             : (k < s.inputs + s.hidden ? context[k - s.inputs] : 1.0f);
+                             : (k < s.inputs + s.hidden ? (fresh ? 0.0f : context[k - s.inputs]) : 1.0f);
   }
   __syncthreads();
   // hidden layer: new state straight to the context (the old one is in shared memory)

@@ -14,12 +14,16 @@ struct ElmanBatch {
   ElmanShape shape;
   const float* genes;        // genome rows (layout in evo/elman.hpp)
   std::int64_t row_stride;   // floats between genome rows
-  const std::int32_t* rows;  // [count] genome row of robot r
+  const std::int32_t* rows;  // [count] genome row of robot r; kIdleRow: r is skipped (nothing read or written)
   int count;                 // robots
   const float* sensors;      // [count x S] this step's inputs
   float* context;            // [count x H] previous hidden state in, this step's out
   float* actions;            // [count x A] outputs in [-1, 1]
+  const std::uint8_t* fresh = nullptr;  // [count] or null: 1 when r's context is read as zeros (an episode's start)
 };
+
+// The row of a robot that sits this step out.
+inline constexpr std::int32_t kIdleRow = -1;
 
 // Runs one step of one robot on the host: reads sensors [S] and context [H], writes
 // actions [A] and the new context; `hidden` [H] is caller-owned scratch.

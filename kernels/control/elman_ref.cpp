@@ -1,4 +1,5 @@
 // CPU reference of the Elman step, for one robot and for a batch.
+#include <algorithm>
 #include <vector>
 
 #include "control/elman.hpp"
@@ -26,11 +27,13 @@ void elman_step_robot(const ElmanShape& s, const float* w, const float* sensors,
 void elman_step_ref(const ElmanBatch& b, int threads) {
   const ElmanShape& s = b.shape;
   parallel_for(b.count, threads, [&](int r) {
+    if (b.rows[r] == kIdleRow) return;
     thread_local std::vector<float> hidden;
     hidden.resize(static_cast<std::size_t>(s.hidden));
+    float* context = b.context + static_cast<std::int64_t>(r) * s.hidden;
+    if (b.fresh != nullptr && b.fresh[r]) std::fill_n(context, s.hidden, 0.0f);
     elman_step_robot(s, b.genes + static_cast<std::int64_t>(b.rows[r]) * b.row_stride,
-                     b.sensors + static_cast<std::int64_t>(r) * s.inputs,
-                     b.context + static_cast<std::int64_t>(r) * s.hidden, hidden.data(),
+                     b.sensors + static_cast<std::int64_t>(r) * s.inputs, context, hidden.data(),
                      b.actions + static_cast<std::int64_t>(r) * s.outputs);
   });
 }

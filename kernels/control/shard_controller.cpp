@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -27,9 +28,10 @@ Status check_shard_controller(const ElmanShape& shape, int capacity, int shards)
 
 Status check_begin(const ShardController& c, const tasks::GenomeBatch& g, int trials) {
   if (trials < 1) return invalid_argument("controller trials = " + std::to_string(trials) + " must be >= 1");
-  if (g.count < 0 || static_cast<std::int64_t>(g.count) * trials > c.capacity()) {
+  if (g.count < 0 || static_cast<std::int64_t>(g.count) * trials > std::numeric_limits<std::int32_t>::max()) {
     return invalid_argument("controller robots = " + std::to_string(g.count) + " genomes x " + std::to_string(trials) +
-                            " trials is out of range: must be in [0, " + std::to_string(c.capacity()) + "]");
+                            " trials is out of range: must be in [0, " +
+                            std::to_string(std::numeric_limits<std::int32_t>::max()) + "]");
   }
   if (g.count > 0 && (g.genes == nullptr || g.rows == nullptr)) {
     return invalid_argument("controller genomes: genes and rows must not be null");
@@ -41,14 +43,34 @@ Status check_begin(const ShardController& c, const tasks::GenomeBatch& g, int tr
   return Status::ok();
 }
 
-Status check_launch(const ShardController& c, int robots, int shard, int first, int count) {
+Status check_launch(const ShardController& c, int shard, int first, int count) {
   if (shard < 0 || shard >= c.shards()) {
     return invalid_argument("controller shard = " + std::to_string(shard) + " is out of range: must be in [0, " +
                             std::to_string(c.shards()) + ")");
   }
-  if (first < 0 || count < 0 || first + count > robots) {
-    return invalid_argument("controller robots [" + std::to_string(first) + ", " + std::to_string(first + count) +
-                            ") are out of range: this evaluation has " + std::to_string(robots));
+  if (first < 0 || count < 0 || first + count > c.capacity()) {
+    return invalid_argument("controller slots [" + std::to_string(first) + ", " + std::to_string(first + count) +
+                            ") are out of range: the controller has " + std::to_string(c.capacity()));
+  }
+  return Status::ok();
+}
+
+Status map_tasks(const SlotTask* tasks, int first, int count, const std::int32_t* genome_rows, int trials, int robots,
+                 std::int32_t* rows, std::uint8_t* fresh) {
+  for (int j = first; j < first + count; ++j) {
+    const SlotTask& t = tasks[j];
+    if (t.robot == SlotTask::kIdle) {
+      rows[j] = kIdleRow;
+      fresh[j] = 0;
+      continue;
+    }
+    if (t.robot < 0 || t.robot >= robots) {
+      return invalid_argument("controller slot " + std::to_string(j) + " task robot = " + std::to_string(t.robot) +
+                              " is out of range: must be " + std::to_string(SlotTask::kIdle) + " (idle) or in [0, " +
+                              std::to_string(robots) + ")");
+    }
+    rows[j] = genome_rows[t.robot / trials];
+    fresh[j] = t.fresh != 0 ? 1 : 0;
   }
   return Status::ok();
 }
@@ -60,58 +82,79 @@ class HostShardController final : public ShardController {
   HostShardController(const ElmanShape& shape, int capacity, int shards)
       : shape_(shape),
         capacity_(capacity),
-        shards_(shards),
         sensors_(static_cast<std::size_t>(capacity) * shape.inputs),
         actions_(static_cast<std::size_t>(capacity) * shape.outputs),
         context_(static_cast<std::size_t>(capacity) * shape.hidden),
-        rows_(static_cast<std::size_t>(capacity)) {}
+        tasks_(static_cast<std::size_t>(capacity)),
+        rows_(static_cast<std::size_t>(capacity)),
+        fresh_(static_cast<std::size_t>(capacity)),
+        times_(static_cast<std::size_t>(shards)) {}
 
   const ElmanShape& shape() const override { return shape_; }
   int capacity() const override { return capacity_; }
-  int shards() const override { return shards_; }
+  int shards() const override { return static_cast<int>(times_.size()); }
   float* sensors() override { return sensors_.data(); }
   float* actions() override { return actions_.data(); }
+  SlotTask* tasks() override { return tasks_.data(); }
 
   Status begin(const tasks::GenomeBatch& g, int trials) override {
     EVO_RETURN_IF_ERROR(check_begin(*this, g, trials));
     genes_ = g.genes;
     row_stride_ = g.row_stride;
+    genome_rows_.assign(g.rows, g.rows + g.count);
+    trials_ = trials;
     robots_ = g.count * trials;
-    for (int r = 0; r < robots_; ++r) rows_[static_cast<std::size_t>(r)] = g.rows[r / trials];
     return Status::ok();
   }
 
-  Status launch(int shard, int first, int count, bool reset) override {
-    EVO_RETURN_IF_ERROR(check_launch(*this, robots_, shard, first, count));
-    float* context = context_.data() + static_cast<std::int64_t>(first) * shape_.hidden;
-    if (reset) std::fill_n(context, static_cast<std::int64_t>(count) * shape_.hidden, 0.0f);
+  Status launch(int shard, int first, int count) override {
+    EVO_RETURN_IF_ERROR(check_launch(*this, shard, first, count));
+    const auto t0 = std::chrono::steady_clock::now();
+    EVO_RETURN_IF_ERROR(
+        map_tasks(tasks_.data(), first, count, genome_rows_.data(), trials_, robots_, rows_.data(), fresh_.data()));
     const ElmanBatch b{shape_,
                        genes_,
                        row_stride_,
                        rows_.data() + first,
                        count,
                        sensors_.data() + static_cast<std::int64_t>(first) * shape_.inputs,
-                       context,
-                       actions_.data() + static_cast<std::int64_t>(first) * shape_.outputs};
-    const auto t0 = std::chrono::steady_clock::now();
+                       context_.data() + static_cast<std::int64_t>(first) * shape_.hidden,
+                       actions_.data() + static_cast<std::int64_t>(first) * shape_.outputs,
+                       fresh_.data() + first};
     elman_step_ref(b, 1);
-    times_.controller_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    times_[static_cast<std::size_t>(shard)].controller_seconds +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return Status::ok();
   }
 
-  Status wait(int) override { return Status::ok(); }
-  ControllerTimes times() const override { return times_; }
+  Expected<bool> poll(int shard) override {
+    EVO_RETURN_IF_ERROR(check_launch(*this, shard, 0, 0));
+    return true;
+  }
+  Status wait(int shard) override { return check_launch(*this, shard, 0, 0); }
+
+  ControllerTimes times() const override {
+    ControllerTimes sum;
+    for (const ControllerTimes& t : times_) {
+      sum.controller_seconds += t.controller_seconds;
+      sum.transfer_seconds += t.transfer_seconds;
+    }
+    return sum;
+  }
 
  private:
   ElmanShape shape_;
   int capacity_;
-  int shards_;
-  std::vector<float> sensors_, actions_, context_;
-  std::vector<std::int32_t> rows_;  // [capacity] genome row of robot r
+  std::vector<float> sensors_, actions_, context_;  // per slot
+  std::vector<SlotTask> tasks_;
+  std::vector<std::int32_t> rows_;  // [capacity] the launch's genome row per slot
+  std::vector<std::uint8_t> fresh_;
+  std::vector<ControllerTimes> times_;  // per shard (shards may launch from different threads)
   const float* genes_ = nullptr;
   std::int64_t row_stride_ = 0;
+  std::vector<std::int32_t> genome_rows_;  // begin()'s rows
+  int trials_ = 1;
   int robots_ = 0;
-  ControllerTimes times_;
 };
 
 }  // namespace

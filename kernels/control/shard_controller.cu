@@ -15,11 +15,6 @@ namespace {
 
 constexpr int kMaxWarps = 8;
 
-__global__ void expand_rows_kernel(const std::int32_t* genome_rows, int trials, int robots, std::int32_t* robot_rows) {
-  const int r = static_cast<int>(blockIdx.x * blockDim.x + threadIdx.x);
-  if (r < robots) robot_rows[r] = genome_rows[r / trials];
-}
-
 class CudaShardController final : public ShardController {
  public:
   CudaShardController(const ElmanShape& shape, int capacity, int shards)
@@ -40,8 +35,7 @@ class CudaShardController final : public ShardController {
       for (cudaEvent_t ev : e.marks)
         if (ev) cudaEventDestroy(ev);
     if (device_) cudaFree(device_);
-    if (h_sensors_) cudaFreeHost(h_sensors_);
-    if (h_actions_) cudaFreeHost(h_actions_);
+    if (host_) cudaFreeHost(host_);
   }
 
   Status allocate() {
@@ -58,7 +52,8 @@ class CudaShardController final : public ShardController {
     const std::size_t sensor_bytes = n * shape_.inputs * sizeof(float);
     const std::size_t action_bytes = n * shape_.outputs * sizeof(float);
     const std::size_t context_bytes = n * shape_.hidden * sizeof(float);
-    const std::size_t bytes = sensor_bytes + action_bytes + context_bytes + n * sizeof(std::int32_t);
+    const std::size_t row_bytes = n * sizeof(std::int32_t);
+    const std::size_t bytes = sensor_bytes + action_bytes + context_bytes + row_bytes + n;
     std::size_t free_bytes = 0;
     std::size_t total_bytes = 0;
     EVO_CUDA_RETURN_IF_ERROR(cudaMemGetInfo(&free_bytes, &total_bytes));
@@ -66,14 +61,23 @@ class CudaShardController final : public ShardController {
       return resource_exhausted("the GPU controllers need " + std::to_string(bytes) + " bytes of device memory; " +
                                 std::to_string(free_bytes) + " are free of " + std::to_string(total_bytes));
     }
+    // device and pinned host memory alike: sensors, actions, rows, fresh flags (then context on
+    // the device, tasks on the host); the row array's offset keeps every array aligned
     EVO_CUDA_RETURN_IF_ERROR(cudaMalloc(&device_, bytes));
     char* p = static_cast<char*>(device_);
     d_sensors_ = reinterpret_cast<float*>(p);
     d_actions_ = reinterpret_cast<float*>(p + sensor_bytes);
-    d_context_ = reinterpret_cast<float*>(p + sensor_bytes + action_bytes);
-    d_rows_ = reinterpret_cast<std::int32_t*>(p + sensor_bytes + action_bytes + context_bytes);
-    EVO_CUDA_RETURN_IF_ERROR(cudaMallocHost(&h_sensors_, std::max<std::size_t>(sensor_bytes, 1)));
-    EVO_CUDA_RETURN_IF_ERROR(cudaMallocHost(&h_actions_, std::max<std::size_t>(action_bytes, 1)));
+    d_rows_ = reinterpret_cast<std::int32_t*>(p + sensor_bytes + action_bytes);
+    d_context_ = reinterpret_cast<float*>(p + sensor_bytes + action_bytes + row_bytes);
+    d_fresh_ = reinterpret_cast<std::uint8_t*>(p + sensor_bytes + action_bytes + row_bytes + context_bytes);
+    const std::size_t task_bytes = n * sizeof(SlotTask);
+    EVO_CUDA_RETURN_IF_ERROR(cudaMallocHost(&host_, sensor_bytes + action_bytes + row_bytes + task_bytes + n));
+    char* h = static_cast<char*>(host_);
+    h_sensors_ = reinterpret_cast<float*>(h);
+    h_actions_ = reinterpret_cast<float*>(h + sensor_bytes);
+    h_rows_ = reinterpret_cast<std::int32_t*>(h + sensor_bytes + action_bytes);
+    h_tasks_ = reinterpret_cast<SlotTask*>(h + sensor_bytes + action_bytes + row_bytes);
+    h_fresh_ = reinterpret_cast<std::uint8_t*>(h + sensor_bytes + action_bytes + row_bytes + task_bytes);
     for (cudaStream_t& s : streams_) EVO_CUDA_RETURN_IF_ERROR(cudaStreamCreateWithFlags(&s, cudaStreamNonBlocking));
     // the last mark is waited on: blocking, so that the waiting thread leaves its core to the physics
     for (SlotEvents& e : events_) {
@@ -88,73 +92,94 @@ class CudaShardController final : public ShardController {
   int shards() const override { return static_cast<int>(streams_.size()); }
   float* sensors() override { return h_sensors_; }
   float* actions() override { return h_actions_; }
+  SlotTask* tasks() override { return h_tasks_; }
 
   Status begin(const tasks::GenomeBatch& g, int trials) override {
     EVO_RETURN_IF_ERROR(check_begin(*this, g, trials));
-    // a slot left busy by a failed evaluation must not read the buffers the workers now fill
+    // a shard left busy by a failed evaluation must not read the buffers the workers now fill
     for (cudaStream_t s : streams_) EVO_CUDA_RETURN_IF_ERROR(cudaStreamSynchronize(s));
+    for (SlotEvents& e : events_) e.pending = false;
     genes_ = g.genes;
     row_stride_ = g.row_stride;
+    trials_ = trials;
     robots_ = g.count * trials;
-    if (robots_ == 0) return Status::ok();
-    constexpr int kBlock = 256;
-    expand_rows_kernel<<<(robots_ + kBlock - 1) / kBlock, kBlock, 0, streams_[0]>>>(g.rows, trials, robots_, d_rows_);
-    EVO_RETURN_IF_ERROR(gpu::launch_status("expand_rows_kernel"));
-    // every slot's launches read the rows
-    EVO_CUDA_RETURN_IF_ERROR(cudaStreamSynchronize(streams_[0]));
+    // the launches map slots to genome rows on the host
+    genome_rows_.resize(static_cast<std::size_t>(g.count));
+    if (g.count > 0) {
+      EVO_CUDA_RETURN_IF_ERROR(cudaMemcpy(genome_rows_.data(), g.rows, genome_rows_.size() * sizeof(std::int32_t),
+                                          cudaMemcpyDeviceToHost));
+    }
     return Status::ok();
   }
 
-  Status launch(int shard, int first, int count, bool reset) override {
-    EVO_RETURN_IF_ERROR(check_launch(*this, robots_, shard, first, count));
+  Status launch(int shard, int first, int count) override {
+    EVO_RETURN_IF_ERROR(check_launch(*this, shard, first, count));
     SlotEvents& ev = events_[static_cast<std::size_t>(shard)];
     ev.pending = false;
     if (count == 0) return Status::ok();
+    EVO_RETURN_IF_ERROR(map_tasks(h_tasks_, first, count, genome_rows_.data(), trials_, robots_, h_rows_, h_fresh_));
     cudaStream_t s = streams_[static_cast<std::size_t>(shard)];
     const auto S = static_cast<std::size_t>(shape_.inputs);
     const auto A = static_cast<std::size_t>(shape_.outputs);
     const auto H = static_cast<std::size_t>(shape_.hidden);
-    float* context = d_context_ + first * H;
+    const auto n = static_cast<std::size_t>(count);
     // marks: start, inputs on the device, actions computed, actions on the host
     EVO_CUDA_RETURN_IF_ERROR(cudaEventRecord(ev.marks[0], s));
-    if (reset && H > 0) EVO_CUDA_RETURN_IF_ERROR(cudaMemsetAsync(context, 0, count * H * sizeof(float), s));
     if (S > 0) {
-      EVO_CUDA_RETURN_IF_ERROR(cudaMemcpyAsync(d_sensors_ + first * S, h_sensors_ + first * S,
-                                               count * S * sizeof(float), cudaMemcpyHostToDevice, s));
+      EVO_CUDA_RETURN_IF_ERROR(cudaMemcpyAsync(d_sensors_ + first * S, h_sensors_ + first * S, n * S * sizeof(float),
+                                               cudaMemcpyHostToDevice, s));
     }
+    EVO_CUDA_RETURN_IF_ERROR(cudaMemcpyAsync(d_rows_ + first, h_rows_ + first, n * sizeof(std::int32_t),
+                                             cudaMemcpyHostToDevice, s));
+    EVO_CUDA_RETURN_IF_ERROR(cudaMemcpyAsync(d_fresh_ + first, h_fresh_ + first, n, cudaMemcpyHostToDevice, s));
     EVO_CUDA_RETURN_IF_ERROR(cudaEventRecord(ev.marks[1], s));
-    const ElmanBatch b{shape_,  genes_, row_stride_, d_rows_ + first, count, d_sensors_ + first * S,
-                       context, d_actions_ + first * A};
+    const ElmanBatch b{shape_,
+                       genes_,
+                       row_stride_,
+                       d_rows_ + first,
+                       count,
+                       d_sensors_ + first * S,
+                       d_context_ + first * H,
+                       d_actions_ + first * A,
+                       d_fresh_ + first};
     EVO_RETURN_IF_ERROR(elman_step_cuda(b, s, warps_));
     EVO_CUDA_RETURN_IF_ERROR(cudaEventRecord(ev.marks[2], s));
     if (A > 0) {
-      EVO_CUDA_RETURN_IF_ERROR(cudaMemcpyAsync(h_actions_ + first * A, d_actions_ + first * A,
-                                               count * A * sizeof(float), cudaMemcpyDeviceToHost, s));
+      EVO_CUDA_RETURN_IF_ERROR(cudaMemcpyAsync(h_actions_ + first * A, d_actions_ + first * A, n * A * sizeof(float),
+                                               cudaMemcpyDeviceToHost, s));
     }
     EVO_CUDA_RETURN_IF_ERROR(cudaEventRecord(ev.marks[3], s));
     ev.pending = true;
     return Status::ok();
   }
 
-  Status wait(int shard) override {
-    if (shard < 0 || shard >= shards()) return check_launch(*this, robots_, shard, 0, 0);
+  Expected<bool> poll(int shard) override {
+    EVO_RETURN_IF_ERROR(check_launch(*this, shard, 0, 0));
     SlotEvents& ev = events_[static_cast<std::size_t>(shard)];
-    if (!ev.pending) {
-      return gpu::cuda_status(cudaStreamSynchronize(streams_[static_cast<std::size_t>(shard)]),
-                              "shard controller step");
-    }
-    EVO_RETURN_IF_ERROR(gpu::cuda_status(cudaEventSynchronize(ev.marks[3]), "shard controller step"));
-    ev.pending = false;
-    float ms[3] = {};
-    for (int k = 0; k < 3; ++k) {
-      EVO_CUDA_RETURN_IF_ERROR(cudaEventElapsedTime(&ms[k], ev.marks[k], ev.marks[k + 1]));
-    }
-    times_.transfer_seconds += 1e-3 * (ms[0] + ms[2]);
-    times_.controller_seconds += 1e-3 * ms[1];
-    return Status::ok();
+    if (!ev.pending) return true;
+    const cudaError_t done = cudaEventQuery(ev.marks[3]);
+    if (done == cudaErrorNotReady) return false;
+    EVO_RETURN_IF_ERROR(gpu::cuda_status(done, "shard controller step"));
+    EVO_RETURN_IF_ERROR(finish(ev));
+    return true;
   }
 
-  ControllerTimes times() const override { return times_; }
+  Status wait(int shard) override {
+    EVO_RETURN_IF_ERROR(check_launch(*this, shard, 0, 0));
+    SlotEvents& ev = events_[static_cast<std::size_t>(shard)];
+    if (!ev.pending) return Status::ok();
+    EVO_RETURN_IF_ERROR(gpu::cuda_status(cudaEventSynchronize(ev.marks[3]), "shard controller step"));
+    return finish(ev);
+  }
+
+  ControllerTimes times() const override {
+    ControllerTimes sum;
+    for (const SlotEvents& e : events_) {
+      sum.controller_seconds += e.times.controller_seconds;
+      sum.transfer_seconds += e.times.transfer_seconds;
+    }
+    return sum;
+  }
 
  private:
   ElmanShape shape_;
@@ -163,20 +188,39 @@ class CudaShardController final : public ShardController {
   std::vector<cudaStream_t> streams_;
   struct SlotEvents {
     cudaEvent_t marks[4] = {};  // see launch()
-    bool pending = false;       // a launch not yet waited for
+    bool pending = false;       // a launch not yet polled or waited to its end
+    ControllerTimes times;      // this shard's launches (shards finish on different threads)
   };
   std::vector<SlotEvents> events_;
-  ControllerTimes times_;
-  void* device_ = nullptr;  // one allocation: sensors, actions, context, robot rows
+  void* device_ = nullptr;  // one allocation: sensors, actions, rows, context, fresh flags
   float* d_sensors_ = nullptr;
   float* d_actions_ = nullptr;
-  float* d_context_ = nullptr;
   std::int32_t* d_rows_ = nullptr;
-  float* h_sensors_ = nullptr;  // pinned
-  float* h_actions_ = nullptr;  // pinned
+  float* d_context_ = nullptr;
+  std::uint8_t* d_fresh_ = nullptr;
+  void* host_ = nullptr;  // one pinned allocation: sensors, actions, rows, tasks, fresh flags
+  float* h_sensors_ = nullptr;
+  float* h_actions_ = nullptr;
+  std::int32_t* h_rows_ = nullptr;
+  SlotTask* h_tasks_ = nullptr;
+  std::uint8_t* h_fresh_ = nullptr;
   const float* genes_ = nullptr;
   std::int64_t row_stride_ = 0;
+  std::vector<std::int32_t> genome_rows_;  // begin()'s rows, on the host
+  int trials_ = 1;
   int robots_ = 0;
+
+  // a launch has ended: its marks' times join the shard's
+  Status finish(SlotEvents& ev) {
+    ev.pending = false;
+    float ms[3] = {};
+    for (int k = 0; k < 3; ++k) {
+      EVO_CUDA_RETURN_IF_ERROR(cudaEventElapsedTime(&ms[k], ev.marks[k], ev.marks[k + 1]));
+    }
+    ev.times.transfer_seconds += 1e-3 * (ms[0] + ms[2]);
+    ev.times.controller_seconds += 1e-3 * ms[1];
+    return Status::ok();
+  }
 };
 
 }  // namespace

@@ -1,12 +1,13 @@
-// The batched controllers of a lockstep evaluation (server/sim/lockstep_pool.hpp): every robot's
-// Elman network, stepped one shard of robots at a time, so that the physics workers step one shard
-// while another shard's controllers run (docs/PHYSICS.md, "The GPU controller loop").
+// The batched controllers of a lockstep evaluation (server/sim/lockstep_pool.hpp): a fixed set of
+// slots, each running one robot's episode after another, stepped one shard of slots at a time, so
+// that the physics workers step one shard while another shard's controllers run
+// (docs/PHYSICS.md, "The GPU controller loop").
 //
-//   auto gpu = make_cuda_shard_controller(shape, capacity, 2);   // or make_host_shard_controller
-//   (*gpu)->begin(genomes, trials);              // robot r runs genome genomes.rows[r / trials]
-//   // workers write sensors() rows first .. first + count - 1, then:
-//   (*gpu)->launch(shard, first, count, reset);  // one H2D copy, the forward kernel, one D2H copy
-//   (*gpu)->wait(shard);                         // actions() rows are written
+//   auto gpu = make_cuda_shard_controller(shape, slots, 2);   // or make_host_shard_controller
+//   (*gpu)->begin(genomes, trials);         // robot r runs genome genomes.rows[r / trials]
+//   // workers write tasks() and sensors() of slots first .. first + count - 1, then:
+//   (*gpu)->launch(shard, first, count);    // the copies in, the forward kernel, the copy back
+//   while (!*(*gpu)->poll(shard)) {}        // or wait(shard); then actions() rows are written
 //
 // Both controllers compute the bits of control::elman_step_robot.
 #pragma once
@@ -23,11 +24,18 @@ namespace evo::control {
 // Limit of a controller's shard count, quoted in error messages.
 inline constexpr int kMaxShards = 64;
 
+// What a slot runs in a launch.
+struct SlotTask {
+  static constexpr std::int32_t kIdle = -1;
+  std::int32_t robot = kIdle;  // the robot whose control step this is, or kIdle (skipped)
+  std::int32_t fresh = 0;      // 1: the robot's episode starts (its context starts empty)
+};
+
 // Time the controllers spent, summed over launches since the controller was made, s. On the GPU
 // it is device time from events (it overlaps the workers' physics); on the host, wall time.
 struct ControllerTimes {
   double controller_seconds = 0.0;  // the Elman steps
-  double transfer_seconds = 0.0;    // sensor and action copies (and context resets)
+  double transfer_seconds = 0.0;    // sensor, task and action copies
 };
 
 class ShardController {
@@ -36,26 +44,31 @@ class ShardController {
 
   // The network every robot runs.
   virtual const ElmanShape& shape() const = 0;
-  // The most robots one evaluation holds.
+  // Slots: the most robots in flight at once. An evaluation may hold any number of robots.
   virtual int capacity() const = 0;
   // Shards that can be in flight at once (one stream each on the GPU).
   virtual int shards() const = 0;
-  // Host arrays, robot-major, that the workers fill and read: [capacity x S] and [capacity x A]
-  // (pinned memory on the GPU).
+  // Host arrays, slot-major, that the workers fill and read: [capacity x S], [capacity x A] and
+  // [capacity] (pinned memory on the GPU).
   virtual float* sensors() = 0;
   virtual float* actions() = 0;
+  virtual SlotTask* tasks() = 0;
 
   // Prepares an evaluation of genomes.count x trials robots: robot r runs genome
   // genomes.rows[r / trials]. The genomes live where the controller runs (device memory for
   // the GPU) and must stay unchanged until the evaluation ends.
   virtual Status begin(const tasks::GenomeBatch& genomes, int trials) = 0;
-  // Starts one control step of robots [first, first + count) in shard slot `shard`: their
-  // sensors rows in, their actions rows out; `reset` empties their context first (an episode's
-  // first step). A slot runs one launch at a time.
-  virtual Status launch(int shard, int first, int count, bool reset) = 0;
-  // Waits until the slot's last launch has written its actions rows.
+  // Starts one control step of slots [first, first + count) in shard `shard`: each slot's task
+  // and sensors row in, its actions row out. A shard runs one launch at a time; different shards'
+  // launches and polls may come from different threads at once.
+  virtual Status launch(int shard, int first, int count) = 0;
+  // Without blocking: whether the shard's last launch has written its actions rows (true when
+  // none is pending).
+  virtual Expected<bool> poll(int shard) = 0;
+  // Blocks until the shard's last launch has written its actions rows (on the GPU without
+  // spinning, so that the waiting thread leaves its core to the physics).
   virtual Status wait(int shard) = 0;
-  // The time spent by every launch that was waited for.
+  // The time spent by every launch that was polled or waited to its end.
   virtual ControllerTimes times() const = 0;
 };
 
@@ -63,8 +76,8 @@ class ShardController {
 Expected<std::unique_ptr<ShardController>> make_host_shard_controller(const ElmanShape& shape, int capacity,
                                                                       int shards);
 
-// The GPU controller: device-resident genomes, sensors and actions through pinned buffers, a
-// stream per shard slot; wait() blocks without spinning. Fails without a usable device, in a
+// The GPU controller: device-resident genomes, sensors, tasks and actions through pinned buffers,
+// a stream per shard. Fails without a usable device, in a
 // build without CUDA, or when inputs + hidden + 1 exceeds kMaxCudaHiddenRow (control/elman.hpp).
 Expected<std::unique_ptr<ShardController>> make_cuda_shard_controller(const ElmanShape& shape, int capacity,
                                                                       int shards);

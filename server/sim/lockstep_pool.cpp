@@ -1,13 +1,44 @@
-// Physics workers in lockstep with a shard controller: per shard and control step, a barrier where
-// the coordinator (evaluate's thread) launches the shard's controllers.
+// Physics workers in lockstep with a shard controller: per shard and control step, the last
+// worker to arrive launches the shard's controllers and a waiting worker polls for the actions.
 #include "sim/lockstep_pool.hpp"
 
+#include <algorithm>
+#include <chrono>
+#include <memory>
 #include <new>
 #include <span>
 #include <string>
 #include <utility>
 
 namespace evo::sim {
+namespace {
+
+// A waiting worker spins this long before it sleeps on the atomic (or, polling, blocks in the
+// controller's wait): about one shard step of physics, so that a worker in step with the others
+// never sleeps, and one with nothing left to do does not burn its core for long.
+constexpr auto kSpin = std::chrono::microseconds(500);
+
+void cpu_relax() {
+#if defined(__x86_64__) || defined(__i386__)
+  __builtin_ia32_pause();
+#else
+  std::this_thread::yield();
+#endif
+}
+
+// Runs f, turning the exceptions a step can throw into a Status.
+template <class F>
+Status guarded(F&& f) {
+  try {
+    return f();
+  } catch (const std::bad_alloc&) {
+    return resource_exhausted("out of memory");
+  } catch (...) {
+    return internal_error("unexpected exception");
+  }
+}
+
+}  // namespace
 
 LockstepPool::LockstepPool(const RobotModel& model, const PhysicsParams& params) : model_(model), params_(params) {}
 
@@ -58,118 +89,162 @@ void LockstepPool::worker_main(int index) {
     lock.unlock();
     arrived_.notify_all();
   }
-  // the worlds this worker may have built (any thread with ODE data may destroy a world)
+  // the worlds of this worker's slots (any thread with ODE data may destroy a world)
   const auto threads = static_cast<std::size_t>(workers_.size());
-  for (std::size_t r = static_cast<std::size_t>(index); r < worlds_.size(); r += threads) worlds_[r].reset();
+  for (std::size_t j = static_cast<std::size_t>(index); j < worlds_.size(); j += threads) worlds_[j].reset();
 }
 
 void LockstepPool::record_error(int robot, const Status& error) {
   std::lock_guard lock(mutex_);
-  // the lowest robot's error, so that it does not depend on the thread or shard count
+  // the lowest robot's error, so that it does not depend on the thread or slot count
   if (error_robot_ < 0 || robot < error_robot_) {
     error_robot_ = robot;
     error_ = error;
   }
 }
 
-void LockstepPool::run_worker(int index) {
-  const int threads = static_cast<int>(workers_.size());
-  const auto inputs = static_cast<std::size_t>(inputs_);
-  const auto outputs = static_cast<std::size_t>(outputs_);
-  // robot r's control step k: the episode's start (k = 0), or the last actions applied and
-  // control_every physics steps; both leave the next inputs in its sensors row
-  const auto step_robot = [&](int r, int k) -> Status {
-    std::optional<RobotWorld>& world = worlds_[static_cast<std::size_t>(r)];
-    Episode& episode = episodes_[static_cast<std::size_t>(r)];
-    const std::span<float> sensors(sensors_ + r * inputs, inputs);
-    if (k == 0) {
+void LockstepPool::end_all(const Status& error) {
+  {
+    std::lock_guard lock(mutex_);
+    if (controller_error_.is_ok()) controller_error_ = error;
+  }
+  for (int s = 0; s < shard_count_; ++s) {
+    shards_[s].phase.store(kShardOver, std::memory_order_release);
+    shards_[s].phase.notify_all();
+  }
+}
+
+bool LockstepPool::step_slot(int j) {
+  const auto slot = static_cast<std::size_t>(j);
+  std::optional<RobotWorld>& world = worlds_[slot];
+  Episode& episode = episodes_[slot];
+  int& robot = slot_robot_[slot];
+  control::SlotTask& task = controller_->tasks()[j];
+  const std::span<float> sensors(controller_->sensors() + static_cast<std::int64_t>(j) * controller_->shape().inputs,
+                                 static_cast<std::size_t>(controller_->shape().inputs));
+  if (robot >= 0) {
+    const auto outputs = static_cast<std::size_t>(controller_->shape().outputs);
+    const std::span<const float> actions(controller_->actions() + j * outputs, outputs);
+    const Status stepped = guarded([&] { return episode.advance(*world, actions, sensors); });
+    if (!stepped.is_ok()) {
+      // a failed robot stops; the others go on, so that the lowest failing one is found
+      // whatever the timing
+      record_error(robot, stepped);
+    } else if (episode.running()) {
+      task = {robot, 0};
+      return true;
+    } else {
+      results_[static_cast<std::size_t>(robot)] = episode.result(*world);
+    }
+    robot = -1;
+  }
+  // the slot is free: the next robot's episode, if any is left
+  for (;;) {
+    const int next = next_robot_.fetch_add(1, std::memory_order_relaxed);
+    if (next >= robots_) {
+      task = {};
+      return false;
+    }
+    const Status begun = guarded([&]() -> Status {
       if (!world) {
         auto built = RobotWorld::create(model_, params_);
         if (!built) return built.status();
         world.emplace(std::move(*built));
       }
-      return episode.begin(*world, walk_, destinations_ ? &destinations_[r % trials_] : nullptr, sensors);
+      return episode.begin(*world, walk_, destinations_ ? &destinations_[next % trials_] : nullptr, sensors);
+    });
+    if (!begun.is_ok()) {
+      record_error(next, begun);
+    } else if (!episode.running()) {
+      results_[static_cast<std::size_t>(next)] = episode.result(*world);
+    } else {
+      robot = next;
+      task = {robot, 1};
+      return true;
     }
-    if (!episode.running() || failed_[static_cast<std::size_t>(r)]) return Status::ok();
-    return episode.advance(*world, std::span<const float>(actions_ + r * outputs, outputs), sensors);
-  };
-
-  for (int k = 0;; ++k) {
-    bool any = false;
-    for (Shard& shard : shards_) {
-      {
-        std::unique_lock lock(mutex_);
-        wake_.wait(lock, [&] { return shard.go >= k || stop_; });
-        if (shard.go == kShardOver || stop_) continue;
-      }
-      any = true;
-      int running = 0;
-      for (int i = index; i < shard.count; i += threads) {
-        const int r = shard.first + i;
-        // a failed robot stops running; the others go on, so that the lowest failing one is
-        // found whatever the timing
-        try {
-          const Status s = step_robot(r, k);
-          if (!s.is_ok()) {
-            failed_[static_cast<std::size_t>(r)] = 1;
-            record_error(r, s);
-          } else if (!failed_[static_cast<std::size_t>(r)] && episodes_[static_cast<std::size_t>(r)].running()) {
-            ++running;
-          }
-        } catch (const std::bad_alloc&) {
-          failed_[static_cast<std::size_t>(r)] = 1;
-          record_error(r, resource_exhausted("out of memory"));
-        } catch (...) {
-          failed_[static_cast<std::size_t>(r)] = 1;
-          record_error(r, internal_error("unexpected exception"));
-        }
-      }
-      std::lock_guard lock(mutex_);
-      shard.running += running;
-      if (++shard.arrived == threads) arrived_.notify_all();
-    }
-    if (!any) return;
   }
 }
 
-Status LockstepPool::coordinate(control::ShardController& controller) {
+bool LockstepPool::await_step(int s, int k) {
+  Shard& shard = shards_[s];
+  const int want = 2 * k;
+  const auto spin_until = std::chrono::steady_clock::now() + kSpin;
+  for (int spins = 0;; ++spins) {
+    const int phase = shard.phase.load(std::memory_order_acquire);
+    if (phase == kShardOver) return false;
+    if (phase >= want) return true;
+    if (phase == want - 1 && !shard.polling.exchange(true, std::memory_order_acquire)) {
+      // this worker fetches the actions: poll while the others are likely busy, then block
+      Status done;
+      for (;;) {
+        const Expected<bool> polled = controller_->poll(s);
+        if (!polled) {
+          done = polled.status();
+          break;
+        }
+        if (*polled) break;
+        if (std::chrono::steady_clock::now() >= spin_until) {
+          done = controller_->wait(s);
+          break;
+        }
+        for (int i = 0; i < 16; ++i) cpu_relax();
+      }
+      int expected = want - 1;
+      if (!done.is_ok()) {
+        end_all(done);
+      } else if (shard.phase.compare_exchange_strong(expected, want, std::memory_order_acq_rel)) {
+        shard.phase.notify_all();
+      }
+      shard.polling.store(false, std::memory_order_release);
+      continue;
+    }
+    // check the clock now and then; past the spin, sleep until the phase moves
+    if ((spins & 63) != 63 || std::chrono::steady_clock::now() < spin_until) {
+      cpu_relax();
+    } else {
+      shard.phase.wait(phase, std::memory_order_acquire);
+    }
+  }
+}
+
+void LockstepPool::finish_step(int s, int k) {
+  Shard& shard = shards_[s];
+  shard.arrived.store(0, std::memory_order_relaxed);
+  const int running = shard.running.exchange(0, std::memory_order_relaxed);
+  int expected = 2 * k;
+  if (running == 0) {
+    // every slot is free and no robot is left to start
+    if (shard.phase.compare_exchange_strong(expected, kShardOver, std::memory_order_acq_rel)) shard.phase.notify_all();
+    return;
+  }
+  if (shard.phase.load(std::memory_order_acquire) == kShardOver) return;  // ended early
+  const Status launched = controller_->launch(s, shard.first, shard.count);
+  if (!launched.is_ok()) {
+    end_all(launched);
+    return;
+  }
+  if (shard.phase.compare_exchange_strong(expected, 2 * k + 1, std::memory_order_acq_rel)) shard.phase.notify_all();
+}
+
+void LockstepPool::run_worker(int index) {
   const int threads = static_cast<int>(workers_.size());
-  const auto end_all = [&] {
-    for (Shard& shard : shards_) shard.go = kShardOver;
-    wake_.notify_all();
-  };
   for (int k = 0;; ++k) {
     bool any = false;
-    for (int s = 0; s < static_cast<int>(shards_.size()); ++s) {
-      Shard& shard = shards_[static_cast<std::size_t>(s)];
-      {
-        std::unique_lock lock(mutex_);
-        if (shard.go == kShardOver) continue;
-        arrived_.wait(lock, [&] { return shard.arrived == threads; });
-        const int running = shard.running;
-        shard.arrived = 0;
-        shard.running = 0;
-        if (running == 0) {
-          shard.go = kShardOver;
-          wake_.notify_all();
-          continue;
-        }
-      }
+    for (int s = 0; s < shard_count_; ++s) {
+      if (!await_step(s, k)) continue;
       any = true;
-      // the workers step the other shards meanwhile
-      Status launched = controller.launch(s, shard.first, shard.count, k == 0);
-      // (after a failed launch the wait drains what it queued)
-      const Status waited = controller.wait(s);
-      if (launched.is_ok()) launched = waited;
-      std::lock_guard lock(mutex_);
-      if (!launched.is_ok()) {
-        end_all();
-        return launched;
+      Shard& shard = shards_[s];
+      int running = 0;
+      // this worker's slots of the shard: j % threads == index
+      const int end = shard.first + shard.count;
+      for (int j = shard.first + ((index - shard.first) % threads + threads) % threads; j < end; j += threads) {
+        running += step_slot(j) ? 1 : 0;
       }
-      shard.go = k + 1;
-      wake_.notify_all();
+      if (running > 0) shard.running.fetch_add(running, std::memory_order_relaxed);
+      // the last to arrive (acq_rel: it sees every worker's sensors and tasks) finishes the step
+      if (shard.arrived.fetch_add(1, std::memory_order_acq_rel) + 1 == threads) finish_step(s, k);
     }
-    if (!any) return Status::ok();
+    if (!any) return;
   }
 }
 
@@ -189,53 +264,45 @@ Status LockstepPool::evaluate(control::ShardController& controller, const tasks:
   const control::ControllerTimes times_before = controller.times();
   const int robots = genomes.count * trials;
 
-  // the workers are idle: size the per-robot state and cut the shards
-  if (worlds_.size() < static_cast<std::size_t>(robots)) {
-    worlds_.resize(static_cast<std::size_t>(robots));
-    episodes_.resize(static_cast<std::size_t>(robots));
+  // the workers are idle: size the per-slot and per-robot state and cut the shards
+  const int slots = std::min(controller.capacity(), robots);
+  if (worlds_.size() < static_cast<std::size_t>(slots)) {
+    worlds_.resize(static_cast<std::size_t>(slots));
+    episodes_.resize(static_cast<std::size_t>(slots));
   }
-  failed_.assign(static_cast<std::size_t>(robots), 0);
-  const int slots = controller.shards();
-  std::unique_lock lock(mutex_);
-  shards_.assign(static_cast<std::size_t>(slots), Shard{});
-  for (int s = 0; s < slots; ++s) {
-    Shard& shard = shards_[static_cast<std::size_t>(s)];
-    shard.first = static_cast<int>(static_cast<std::int64_t>(robots) * s / slots);
-    shard.count = static_cast<int>(static_cast<std::int64_t>(robots) * (s + 1) / slots) - shard.first;
-    shard.go = shard.count > 0 ? 0 : kShardOver;
+  slot_robot_.assign(static_cast<std::size_t>(slots), -1);
+  results_.assign(static_cast<std::size_t>(robots), EpisodeResult{});
+  shard_count_ = std::min(controller.shards(), slots);
+  shards_ = std::make_unique<Shard[]>(static_cast<std::size_t>(shard_count_));
+  for (int s = 0; s < shard_count_; ++s) {
+    Shard& shard = shards_[s];
+    shard.first = static_cast<int>(static_cast<std::int64_t>(slots) * s / shard_count_);
+    shard.count = static_cast<int>(static_cast<std::int64_t>(slots) * (s + 1) / shard_count_) - shard.first;
   }
+  controller_ = &controller;
   walk_ = walk;
   destinations_ = goal ? destinations.data() : nullptr;
   trials_ = trials;
-  inputs_ = controller.shape().inputs;
-  outputs_ = controller.shape().outputs;
-  sensors_ = controller.sensors();
-  actions_ = controller.actions();
+  robots_ = robots;
+  next_robot_.store(0, std::memory_order_relaxed);
+  std::unique_lock lock(mutex_);
   error_robot_ = -1;
   error_ = Status::ok();
+  controller_error_ = Status::ok();
   finished_ = 0;
   ++evaluation_;
   lock.unlock();
   wake_.notify_all();
 
-  Status controlled;
-  try {
-    controlled = coordinate(controller);
-  } catch (const std::bad_alloc&) {
-    controlled = resource_exhausted("lockstep controller loop: out of memory");
-  } catch (...) {
-    controlled = internal_error("lockstep controller loop: unexpected exception");
-  }
   lock.lock();
-  if (!controlled.is_ok()) {
-    for (Shard& shard : shards_) shard.go = kShardOver;
-    wake_.notify_all();
-  }
   arrived_.wait(lock, [&] { return finished_ == static_cast<int>(workers_.size()); });
+  const Status controlled = controller_error_;
+  const int error_robot = error_robot_;
+  const Status error = error_;
   lock.unlock();
   EVO_RETURN_IF_ERROR(controlled);
-  if (error_robot_ >= 0) {
-    return Status(error_.code(), "genome " + std::to_string(error_robot_ / trials) + ": " + error_.message());
+  if (error_robot >= 0) {
+    return Status(error.code(), "genome " + std::to_string(error_robot / trials) + ": " + error.message());
   }
 
   // the episodes' outcomes, in robot order
@@ -245,7 +312,7 @@ Status LockstepPool::evaluate(control::ShardController& controller, const tasks:
   stats.transfer_seconds = times_after.transfer_seconds - times_before.transfer_seconds;
   robot_fitness_.resize(static_cast<std::size_t>(robots));
   for (int r = 0; r < robots; ++r) {
-    const EpisodeResult result = episodes_[static_cast<std::size_t>(r)].result(*worlds_[static_cast<std::size_t>(r)]);
+    const EpisodeResult& result = results_[static_cast<std::size_t>(r)];
     robot_fitness_[static_cast<std::size_t>(r)] = result.fitness;
     ++stats.episodes;
     stats.falls += result.fell ? 1 : 0;

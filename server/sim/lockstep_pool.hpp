@@ -1,22 +1,29 @@
 // Physics workers in lockstep with batched controllers (docs/PHYSICS.md, "The GPU controller loop").
 //
-//   auto gpu = control::make_cuda_shard_controller(shape, capacity, 2);
+//   auto gpu = control::make_cuda_shard_controller(shape, slots, 2);
 //   auto pool = LockstepPool::create(model, PhysicsParams{}, 16);
 //   (*pool)->evaluate(**gpu, genomes, WalkParams{}, fitness, &stats);   // genomes on the device
 //
-// One world per robot (a genome's episode, or one trial of it), built once and reset per episode.
-// The robots are split into controller.shards() contiguous shards; robot i of a shard is stepped
-// by worker i % threads for its whole episode. Per control step and shard: the workers read the
-// sensors into the controller's host buffer, the controller runs every robot of the shard in one
-// launch, the workers apply its actions and step the physics control_every times. While one
-// shard's controllers run, the workers step the next shard.
+// The controller's slots are cut into controller.shards() contiguous shards. Slot j is stepped
+// by worker j % threads, in a world of its own (built once, reset per episode), and runs one
+// robot's episode (a genome's, or one trial of it) after another: when an episode ends, the slot
+// takes the next robot not yet started, so that every worker keeps its slots busy until the
+// robots run out. Per control step and shard: the workers read their slots' sensors into the
+// controller's host buffers, the last of them to finish launches the shard's controllers, and
+// one waiting worker polls for the actions; the workers then apply them and step the physics
+// control_every times. While one shard's controllers run, the workers step the other shards.
+// The workers meet through atomics (spinning briefly, then sleeping on them); an episode takes
+// no lock.
 //
 // A robot's fitness is the same bits as run_walk_episode gives it (the Episode loop, the same
-// Elman arithmetic): it depends on neither the thread count, the shard count nor the controller.
+// Elman arithmetic): it depends on neither the thread count, the slot or shard count, the order
+// in which slots take robots, nor the controller.
 #pragma once
 
+#include <atomic>
 #include <condition_variable>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -57,22 +64,33 @@ class LockstepPool {
   int threads() const { return static_cast<int>(workers_.size()); }
 
  private:
-  static constexpr int kShardOver = 1 << 30;  // a shard's go_ once none of its robots runs
+  static constexpr int kShardOver = std::numeric_limits<int>::max();
 
+  // A shard's phase is 2k while its workers may run control step k (step k's actions are in),
+  // 2k + 1 once every worker is done with step k and the launch for step k + 1 is in flight,
+  // and kShardOver once none of its slots runs (or the evaluation ended early).
   struct Shard {
-    int first = 0;        // robots [first, first + count)
+    int first = 0;  // slots [first, first + count)
     int count = 0;
-    int go = 0;           // the control step its workers may run next, or kShardOver
-    int arrived = 0;      // workers done with the current step
-    int running = 0;      // its robots still running after the current step
+    std::atomic<int> phase{0};
+    std::atomic<int> arrived{0};        // workers done with the current step
+    std::atomic<int> running{0};        // its slots that run a robot in the next step
+    std::atomic<bool> polling{false};   // a worker is fetching the actions
   };
 
   LockstepPool(const RobotModel& model, const PhysicsParams& params);
   void worker_main(int index);
   // One worker's part of the current evaluation.
   void run_worker(int index);
-  // The coordinator's part (evaluate's thread): a launch per shard and control step.
-  Status coordinate(control::ShardController& controller);
+  // Waits until shard s may run control step k: false once it is over.
+  bool await_step(int s, int k);
+  // The last worker done with shard s's step k: the launch for step k + 1, or the shard's end.
+  void finish_step(int s, int k);
+  // Slot j's part of a control step: its robot's actions applied and physics stepped, or, when
+  // its episode is over, the next robot's episode begun. Returns whether it runs a robot next.
+  bool step_slot(int j);
+  // Ends the evaluation early with the controller's error.
+  void end_all(const Status& error);
   void record_error(int robot, const Status& error);
 
   RobotModel model_;
@@ -80,31 +98,35 @@ class LockstepPool {
   std::vector<std::thread> workers_;
   std::mutex evaluate_mutex_;  // one evaluate() at a time
 
-  std::mutex mutex_;                 // guards everything below
-  std::condition_variable wake_;     // workers: a new evaluation, a shard's go, or stop
-  std::condition_variable arrived_;  // the coordinator: a worker finished a shard's step, or started/finished
+  std::mutex mutex_;                 // guards the members down to shards_
+  std::condition_variable wake_;     // workers: a new evaluation, or stop
+  std::condition_variable arrived_;  // evaluate(): a worker started or finished
   bool stop_ = false;
   std::int64_t evaluation_ = 0;  // evaluations handed out so far
   int started_ = 0;              // workers that are ready (ODE thread data)
   Status start_error_;
-  int finished_ = 0;             // workers done with the current evaluation
-  std::vector<Shard> shards_;
+  int finished_ = 0;              // workers done with the current evaluation
+  int error_robot_ = -1;          // lowest failing robot of the evaluation, -1 when none
+  Status error_;
+  Status controller_error_;       // the controller's, which ended the evaluation early
+
   // the current evaluation, written before evaluation_ moves
+  std::unique_ptr<Shard[]> shards_;
+  int shard_count_ = 0;
+  control::ShardController* controller_ = nullptr;
   WalkParams walk_;
   const Destination* destinations_ = nullptr;  // [trials], or null for the walk task
   int trials_ = 1;
-  int inputs_ = 0;   // the controller's S and A: a robot's sensors and actions rows
-  int outputs_ = 0;
-  float* sensors_ = nullptr;  // the controller's host buffers
-  const float* actions_ = nullptr;
-  int error_robot_ = -1;  // lowest failing robot of the evaluation, -1 when none
-  Status error_;
+  int robots_ = 0;
+  std::atomic<int> next_robot_{0};  // the next robot a free slot takes
 
-  // per robot, reused across evaluations: its world (built by the worker that first owns it) and episode
+  // per slot, reused across evaluations: its world (built by its worker), episode and robot
   std::vector<std::optional<RobotWorld>> worlds_;
   std::vector<Episode> episodes_;
-  std::vector<float> robot_fitness_;  // [robots]
-  std::vector<char> failed_;          // [robots] 1: its step failed (error_ has the lowest such robot's)
+  std::vector<int> slot_robot_;  // -1: free
+  // per robot
+  std::vector<EpisodeResult> results_;
+  std::vector<float> robot_fitness_;
 };
 
 }  // namespace evo::sim

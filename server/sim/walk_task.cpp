@@ -94,11 +94,8 @@ Expected<std::unique_ptr<WalkEvaluator>> WalkEvaluator::create(const JobModel& m
     e->pool_ = std::move(*pool);
     return e;
   }
-  // every robot of the largest evaluation (mu at generation 0, lambda after) has a controller
-  const es::EsConstants c = es::es_constants(m);
-  const int trials = m.destinations.empty() ? 1 : static_cast<int>(m.destinations.size());
-  auto controllers = control::make_cuda_shard_controller(m.controller, std::max(c.mu, c.lambda) * trials,
-                                                         kControllerShards);
+  auto controllers =
+      control::make_cuda_shard_controller(m.controller, kControllerShards * kSlotsPerWorker * workers, kControllerShards);
   if (!controllers) return controllers.status();
   auto lockstep = LockstepPool::create(*m.robot, PhysicsParams{}, workers);
   if (!lockstep) return lockstep.status();

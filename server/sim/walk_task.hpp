@@ -14,8 +14,10 @@
 
 namespace evo::sim {
 
-// Shard slots of the GPU controller loop: one shard's controllers run while the workers step the other.
+// Shards of the GPU controller loop: one shard's controllers run while the workers step the other.
 inline constexpr int kControllerShards = 2;
+// Controller slots per worker and shard: the robots a worker steps per shard and control step.
+inline constexpr int kSlotsPerWorker = 8;
 // placement auto picks the GPU when one Elman step costs a worker at least this share of the
 // physics time of a control step: about what the lockstep loop itself lost against the physics
 // alone on the H100 box (docs/PHYSICS.md, "Placement").

@@ -17,8 +17,9 @@
 // 4. GPU controller loop (CUDA builds with a device): the lockstep pool with the batched GPU
 //    controllers over --loop-population episodes, against the physics only (3.'s replay of the
 //    same actions) on the same threads: the fraction of the physics-only throughput the whole loop
-//    keeps. The same pool replaying the actions separates the loop's own cost (barriers, one
-//    world per robot) from the controllers'. Both must give the CPU placement's fitness bits.
+//    keeps, for each --loop-shards x --loop-slots (slots per worker and shard). The same pool
+//    replaying the actions separates the loop's own cost (its atomics, one world per slot) from
+//    the controllers'. Both must give the CPU placement's fitness bits.
 //
 // Exit status: 0 when every determinism and replay check passed, 1 when one failed, 2 on an error.
 #include <CLI/CLI.hpp>
@@ -389,55 +390,61 @@ PoolRun lockstep_runs(evo::sim::LockstepPool& pool, evo::control::ShardControlle
 }
 
 // Controllers that replay recorded actions (robot r's control step k: actions[r][k]), so that
-// the lockstep pool runs the physics only: its barriers and one world per robot, no Elman step.
+// the lockstep pool runs the physics only: its barriers and one world per slot, no Elman step.
 class ReplayControllers final : public evo::control::ShardController {
  public:
   ReplayControllers(const ElmanShape& shape, int capacity, int shards, const std::vector<std::vector<float>>& actions)
       : shape_(shape),
-        capacity_(capacity),
+        shards_(shards),
         actions_in_(actions),
         sensors_(static_cast<std::size_t>(capacity) * shape.inputs),
         actions_(static_cast<std::size_t>(capacity) * shape.outputs),
-        step_(static_cast<std::size_t>(shards), 0) {}
+        tasks_(static_cast<std::size_t>(capacity)),
+        step_(static_cast<std::size_t>(capacity), 0) {}
   const ElmanShape& shape() const override { return shape_; }
-  int capacity() const override { return capacity_; }
-  int shards() const override { return static_cast<int>(step_.size()); }
+  int capacity() const override { return static_cast<int>(tasks_.size()); }
+  int shards() const override { return shards_; }
   float* sensors() override { return sensors_.data(); }
   float* actions() override { return actions_.data(); }
+  evo::control::SlotTask* tasks() override { return tasks_.data(); }
   evo::Status begin(const evo::tasks::GenomeBatch& g, int) override {
     rows_ = g.rows;
     return evo::Status::ok();
   }
-  evo::Status launch(int shard, int first, int count, bool reset) override {
-    std::int64_t& k = step_[static_cast<std::size_t>(shard)];
-    if (reset) k = 0;
+  evo::Status launch(int, int first, int count) override {
     const auto A = static_cast<std::size_t>(shape_.outputs);
-    for (int r = first; r < first + count; ++r) {
-      const std::vector<float>& recorded = actions_in_[static_cast<std::size_t>(rows_[r])];
+    for (int j = first; j < first + count; ++j) {
+      const evo::control::SlotTask& task = tasks_[static_cast<std::size_t>(j)];
+      if (task.robot == evo::control::SlotTask::kIdle) continue;
+      std::int64_t& k = step_[static_cast<std::size_t>(j)];
+      if (task.fresh) k = 0;
+      const std::vector<float>& recorded = actions_in_[static_cast<std::size_t>(rows_[task.robot])];
       const std::size_t at = static_cast<std::size_t>(k) * A;
-      float* out = actions_.data() + static_cast<std::size_t>(r) * A;
+      float* out = actions_.data() + static_cast<std::size_t>(j) * A;
       if (at + A <= recorded.size()) std::memcpy(out, recorded.data() + at, A * sizeof(float));
+      ++k;
     }
-    ++k;
     return evo::Status::ok();
   }
+  evo::Expected<bool> poll(int) override { return true; }
   evo::Status wait(int) override { return evo::Status::ok(); }
   evo::control::ControllerTimes times() const override { return {}; }
 
  private:
   ElmanShape shape_;
-  int capacity_;
+  int shards_;
   const std::vector<std::vector<float>>& actions_in_;
   std::vector<float> sensors_, actions_;
-  std::vector<std::int64_t> step_;  // per slot: the control step of its next launch
+  std::vector<evo::control::SlotTask> tasks_;
+  std::vector<std::int64_t> step_;  // per slot: the control step of its robot's next launch
   const std::int32_t* rows_ = nullptr;
 };
 
 // The GPU controllers over the genomes (uploaded to the device once), or why they cannot run.
-std::optional<PoolRun> gpu_loop_runs([[maybe_unused]] evo::sim::LockstepPool& pool, const Genomes& g, int count,
-                                     [[maybe_unused]] const WalkParams& walk, [[maybe_unused]] int repeats,
-                                     std::string& why_not) {
-  auto controllers = evo::control::make_cuda_shard_controller(g.shape, count, evo::sim::kControllerShards);
+std::optional<PoolRun> gpu_loop_runs([[maybe_unused]] evo::sim::LockstepPool& pool, const Genomes& g, [[maybe_unused]] int count,
+                                     int slots, int shards, [[maybe_unused]] const WalkParams& walk,
+                                     [[maybe_unused]] int repeats, std::string& why_not) {
+  auto controllers = evo::control::make_cuda_shard_controller(g.shape, slots, shards);
   if (!controllers) {
     why_not = controllers.status().message();
     return std::nullopt;
@@ -533,6 +540,8 @@ int main(int argc, char** argv) {
   int share_threads = 0;
   std::string loop_text = "16,64,1024";
   int loop_population = 1000;
+  std::string loop_slots_text = std::to_string(evo::sim::kSlotsPerWorker);
+  std::string loop_shards_text = std::to_string(evo::sim::kControllerShards);
   int repeats = 1;
   std::string parts_text = "scaling,steppers,share,loop";
   std::string json_path;
@@ -557,6 +566,9 @@ int main(int argc, char** argv) {
   app.add_option("--loop-hidden", loop_text, "hidden sizes of the GPU controller loop part")->capture_default_str();
   app.add_option("--loop-population", loop_population, "episodes per hidden size of the loop part")
       ->capture_default_str();
+  app.add_option("--loop-slots", loop_slots_text, "controller slots per worker and shard of the loop part")
+      ->capture_default_str();
+  app.add_option("--loop-shards", loop_shards_text, "controller shards of the loop part")->capture_default_str();
   app.add_option("--repeats", repeats, "timed repeats of every measurement (the median is reported)")
       ->capture_default_str();
   app.add_option("--parts", parts_text, "which parts to run: scaling,steppers,share,loop")->capture_default_str();
@@ -836,10 +848,18 @@ int main(int argc, char** argv) {
 
   // ---- 4. the GPU controller loop ----
   if (do_loop) {
-    std::printf("\n== 4. GPU controller loop: %d episodes of %.3g s on %d threads, %d shards, dWorldStep ==\n",
-                loop_population, seconds, most, evo::sim::kControllerShards);
-    std::printf("%6s %9s | %12s %12s %12s %12s | %8s %8s %8s  %s\n", "hidden", "mean_len", "gpu loop", "replay loop",
-                "cpu ctrl", "physics", "gpu/ph", "repl/ph", "cpu/ph", "checks");
+    const std::vector<int> slot_counts = parse_list(loop_slots_text, "loop-slots");
+    const std::vector<int> shard_counts = parse_list(loop_shards_text, "loop-shards");
+    for (int n : slot_counts) {
+      if (n < 1) fail("--loop-slots: must be >= 1");
+    }
+    for (int n : shard_counts) {
+      if (n < 1 || n > evo::control::kMaxShards) fail("--loop-shards: out of range");
+    }
+    std::printf("\n== 4. GPU controller loop: %d episodes of %.3g s on %d threads, dWorldStep ==\n", loop_population,
+                seconds, most);
+    std::printf("%6s %6s %5s %9s | %12s %12s %12s %12s | %8s %8s %8s  %s\n", "hidden", "shards", "slots", "mean_len",
+                "gpu loop", "replay loop", "cpu ctrl", "physics", "gpu/ph", "repl/ph", "cpu/ph", "checks");
     auto pool = evo::sim::LockstepPool::create(model, defaults, most);
     if (!pool) fail("LockstepPool::create: " + pool.status().message());
     json rows = json::array();
@@ -847,57 +867,66 @@ int main(int argc, char** argv) {
       if (h < 0) fail("--loop-hidden: negative");
       const ElmanShape net{S, h, A};
       const Genomes g = random_genomes(net, loop_population, weight_scale, seed);
-      std::string why_not;
-      const std::optional<PoolRun> gpu = gpu_loop_runs(**pool, g, loop_population, walk, repeats, why_not);
-      if (!gpu) std::printf("%6d gpu loop skipped: %s\n", h, why_not.c_str());
       std::vector<std::vector<float>> actions;
       const OwnRun cpu = own_runs(repeats, model, defaults, most, g, loop_population, walk, &actions, nullptr);
       const OwnRun phys = own_runs(repeats, model, defaults, most, g, loop_population, walk, nullptr, &actions);
-      ReplayControllers replayers(net, loop_population, evo::sim::kControllerShards, actions);
-      const evo::tasks::GenomeBatch host_batch{g.genes.data(), static_cast<int>(g.stride),
-                                               static_cast<int>(net.genome_length()), g.rows.data(), loop_population};
-      const PoolRun replay = lockstep_runs(**pool, replayers, host_batch, walk, repeats);
       const std::vector<float> f_cpu = cpu.fitness();
-      const bool gpu_same = !gpu || (same_bits(gpu->fitness.data(), f_cpu.data(), f_cpu.size()) &&
-                                     gpu->stats.steps == cpu.steps && gpu->repeats_identical);
-      const bool same = gpu_same && same_bits(replay.fitness.data(), f_cpu.data(), f_cpu.size()) &&
-                        replay.stats.steps == cpu.steps && phys.steps == cpu.steps;
-      all_ok = all_ok && same;
       const auto of_phys = [&](double wall) { return wall > 0.0 ? phys.wall_s / wall : 0.0; };
-      std::printf("%6d %9.0f | %12.0f %12.0f %12.0f %12.0f | %7.1f%% %7.1f%% %7.1f%%  same bits %s\n", h,
-                  static_cast<double>(cpu.steps) / loop_population, gpu ? gpu->steps_per_s() : 0.0,
-                  replay.steps_per_s(), cpu.steps_per_s(), phys.steps_per_s(),
-                  gpu ? 100.0 * of_phys(gpu->wall_s) : 0.0, 100.0 * of_phys(replay.wall_s),
-                  100.0 * of_phys(cpu.wall_s), same ? "yes" : "NO");
       const auto timing = [](double wall, const std::vector<double>& walls, double rate) {
         return json{{"wall_s", wall}, {"walls_s", walls}, {"steps_per_s", rate}};
       };
-      json row = {{"hidden", h},
-                  {"episodes", loop_population},
-                  {"threads", most},
-                  {"shards", evo::sim::kControllerShards},
-                  {"steps", cpu.steps},
-                  {"replay_loop", timing(replay.wall_s, replay.walls, replay.steps_per_s())},
-                  {"cpu_controllers", timing(cpu.wall_s, cpu.walls, cpu.steps_per_s())},
-                  {"physics_only", timing(phys.wall_s, phys.walls, phys.steps_per_s())},
-                  {"replay_loop_of_physics_only", of_phys(replay.wall_s)},
-                  {"cpu_controllers_of_physics_only", of_phys(cpu.wall_s)},
-                  {"same_bits", same}};
-      if (gpu) {
-        row["gpu_loop"] = timing(gpu->wall_s, gpu->walls, gpu->steps_per_s());
-        row["gpu_loop_of_physics_only"] = of_phys(gpu->wall_s);
-        row["gpu_controller_seconds"] = gpu->stats.controller_seconds;
-        row["gpu_transfer_seconds"] = gpu->stats.transfer_seconds;
-      } else {
-        row["gpu_loop_skipped"] = why_not;
+      for (int shards : shard_counts) {
+        for (int per_worker : slot_counts) {
+          const int slots = shards * per_worker * most;
+          std::string why_not;
+          const std::optional<PoolRun> gpu =
+              gpu_loop_runs(**pool, g, loop_population, slots, shards, walk, repeats, why_not);
+          if (!gpu) std::printf("%6d gpu loop skipped: %s\n", h, why_not.c_str());
+          ReplayControllers replayers(net, slots, shards, actions);
+          const evo::tasks::GenomeBatch host_batch{g.genes.data(), static_cast<int>(g.stride),
+                                                   static_cast<int>(net.genome_length()), g.rows.data(),
+                                                   loop_population};
+          const PoolRun replay = lockstep_runs(**pool, replayers, host_batch, walk, repeats);
+          const bool gpu_same = !gpu || (same_bits(gpu->fitness.data(), f_cpu.data(), f_cpu.size()) &&
+                                         gpu->stats.steps == cpu.steps && gpu->repeats_identical);
+          const bool same = gpu_same && same_bits(replay.fitness.data(), f_cpu.data(), f_cpu.size()) &&
+                            replay.stats.steps == cpu.steps && phys.steps == cpu.steps;
+          all_ok = all_ok && same;
+          std::printf("%6d %6d %5d %9.0f | %12.0f %12.0f %12.0f %12.0f | %7.1f%% %7.1f%% %7.1f%%  same bits %s\n", h,
+                      shards, per_worker, static_cast<double>(cpu.steps) / loop_population,
+                      gpu ? gpu->steps_per_s() : 0.0, replay.steps_per_s(), cpu.steps_per_s(), phys.steps_per_s(),
+                      gpu ? 100.0 * of_phys(gpu->wall_s) : 0.0, 100.0 * of_phys(replay.wall_s),
+                      100.0 * of_phys(cpu.wall_s), same ? "yes" : "NO");
+          json row = {{"hidden", h},
+                      {"episodes", loop_population},
+                      {"threads", most},
+                      {"shards", shards},
+                      {"slots_per_worker", per_worker},
+                      {"steps", cpu.steps},
+                      {"replay_loop", timing(replay.wall_s, replay.walls, replay.steps_per_s())},
+                      {"cpu_controllers", timing(cpu.wall_s, cpu.walls, cpu.steps_per_s())},
+                      {"physics_only", timing(phys.wall_s, phys.walls, phys.steps_per_s())},
+                      {"replay_loop_of_physics_only", of_phys(replay.wall_s)},
+                      {"cpu_controllers_of_physics_only", of_phys(cpu.wall_s)},
+                      {"same_bits", same}};
+          if (gpu) {
+            row["gpu_loop"] = timing(gpu->wall_s, gpu->walls, gpu->steps_per_s());
+            row["gpu_loop_of_physics_only"] = of_phys(gpu->wall_s);
+            row["gpu_controller_seconds"] = gpu->stats.controller_seconds;
+            row["gpu_transfer_seconds"] = gpu->stats.transfer_seconds;
+          } else {
+            row["gpu_loop_skipped"] = why_not;
+          }
+          rows.push_back(row);
+        }
       }
-      rows.push_back(row);
     }
     std::printf(
-        "robot-steps/s. gpu loop = LockstepPool + the CUDA shard controllers; replay loop = the same pool replaying "
-        "the recorded actions (barriers and one world per robot, no Elman step); cpu ctrl = the Elman step inside "
-        "the workers (3.'s own loop, one world per thread); physics = its recorded actions replayed there; x/ph = "
-        "physics-only time / x's time; same bits: gpu and replay fitness = cpu fitness\n");
+        "robot-steps/s. slots = controller slots per worker and shard; gpu loop = LockstepPool + the CUDA shard "
+        "controllers; replay loop = the same pool replaying the recorded actions (its atomics and one world per "
+        "slot, no Elman step); cpu ctrl = the Elman step inside the workers (3.'s own loop, one world per thread); "
+        "physics = its recorded actions replayed there; x/ph = physics-only time / x's time; same bits: gpu and "
+        "replay fitness = cpu fitness\n");
     out["gpu_loop"] = {{"threads", most}, {"population", loop_population}, {"rows", rows}};
   }
 

@@ -1,4 +1,5 @@
-// The CUDA Elman step against the CPU reference, bit for bit, over several steps.
+// The CUDA Elman step against the CPU reference, bit for bit, over several steps, idle and fresh
+// robots included.
 #include <cuda_runtime.h>
 #include <gtest/gtest.h>
 
@@ -50,10 +51,24 @@ TEST(ElmanCuda, IsBitIdenticalToTheCpuReference) {
     float* d_x = device_copy(x);
     float* d_context = device_copy(context);
     float* d_y = device_copy(y);
-    for (int step = 0; step < 3; ++step) {
-      elman_step_ref({shape, genes.data(), stride, rows.data(), c.robots, x.data(), context.data(), y.data()}, 2);
-      ASSERT_TRUE(
-          elman_step_cuda({shape, d_genes, stride, d_rows, c.robots, d_x, d_context, d_y}, nullptr, c.warps).is_ok());
+    // the last step has idle robots (every fifth) and fresh ones (every fourth)
+    std::vector<std::int32_t> last_rows = rows;
+    std::vector<std::uint8_t> fresh(static_cast<std::size_t>(c.robots), 0);
+    for (int r = 0; r < c.robots; ++r) {
+      if (r % 5 == 3) last_rows[static_cast<std::size_t>(r)] = kIdleRow;
+      if (r % 4 == 1) fresh[static_cast<std::size_t>(r)] = 1;
+    }
+    std::int32_t* d_last_rows = device_copy(last_rows);
+    std::uint8_t* d_fresh = device_copy(fresh);
+    for (int step = 0; step < 4; ++step) {
+      const bool last = step == 3;
+      elman_step_ref({shape, genes.data(), stride, last ? last_rows.data() : rows.data(), c.robots, x.data(),
+                      context.data(), y.data(), last ? fresh.data() : nullptr},
+                     2);
+      ASSERT_TRUE(elman_step_cuda({shape, d_genes, stride, last ? d_last_rows : d_rows, c.robots, d_x, d_context, d_y,
+                                   last ? d_fresh : nullptr},
+                                  nullptr, c.warps)
+                      .is_ok());
       ASSERT_EQ(cudaDeviceSynchronize(), cudaSuccess);
       const auto gpu_context = host_copy(d_context, context.size());
       const auto gpu_y = host_copy(d_y, y.size());
@@ -64,6 +79,8 @@ TEST(ElmanCuda, IsBitIdenticalToTheCpuReference) {
     }
     cudaFree(d_genes);
     cudaFree(d_rows);
+    cudaFree(d_last_rows);
+    cudaFree(d_fresh);
     cudaFree(d_x);
     cudaFree(d_context);
     cudaFree(d_y);

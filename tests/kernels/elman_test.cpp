@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <cmath>
 #include <vector>
 
@@ -61,6 +63,42 @@ TEST(Elman, RobotsUseTheirOwnRowsAndThreadCountChangesNothing) {
   EXPECT_EQ(one, run(4));
   // robots with the same genome row and inputs act alike; different rows differ
   EXPECT_NE(std::vector<float>(one.begin(), one.begin() + 3), std::vector<float>(one.begin() + 3, one.begin() + 6));
+}
+
+TEST(Elman, IdleRobotsAreUntouchedAndFreshOnesStartFromAnEmptyContext) {
+  const ElmanShape shape{4, 6, 2};
+  const int robots = 3;
+  const std::int64_t stride = shape.genome_length();
+  std::vector<float> genes(static_cast<std::size_t>(stride));
+  for (std::size_t i = 0; i < genes.size(); ++i) genes[i] = std::sin(0.91 * static_cast<double>(i));
+  std::vector<std::int32_t> rows(robots, 0);
+  std::vector<float> x(static_cast<std::size_t>(robots * shape.inputs));
+  for (std::size_t i = 0; i < x.size(); ++i) x[i] = std::cos(0.4 * static_cast<double>(i));
+  std::vector<float> context(static_cast<std::size_t>(robots * shape.hidden), 0.0f);
+  std::vector<float> y(static_cast<std::size_t>(robots * shape.outputs), 0.0f);
+  const auto step = [&](const std::uint8_t* fresh) {
+    elman_step_ref({shape, genes.data(), stride, rows.data(), robots, x.data(), context.data(), y.data(), fresh}, 1);
+  };
+  step(nullptr);
+  step(nullptr);
+  // robot 0 steps on, robot 1 sits out, robot 2 starts over
+  const std::vector<float> context_before = context;
+  const std::vector<float> y_before = y;
+  rows[1] = kIdleRow;
+  const std::uint8_t fresh[robots] = {0, 0, 1};
+  step(fresh);
+  const auto h = static_cast<std::size_t>(shape.hidden);
+  const auto a = static_cast<std::size_t>(shape.outputs);
+  EXPECT_TRUE(std::equal(context.begin() + h, context.begin() + 2 * h, context_before.begin() + h));
+  EXPECT_TRUE(std::equal(y.begin() + a, y.begin() + 2 * a, y_before.begin() + a));
+  // robot 2 now acts as in its first step: the same inputs from an empty context
+  std::vector<float> first_context(h, 0.0f), hidden(h), first_y(a);
+  elman_step_robot(shape, genes.data(), x.data() + 2 * shape.inputs, first_context.data(), hidden.data(),
+                   first_y.data());
+  EXPECT_EQ(std::vector<float>(y.begin() + 2 * a, y.end()), first_y);
+  EXPECT_EQ(std::vector<float>(context.begin() + 2 * h, context.end()), first_context);
+  // robot 0, which kept its context, does not
+  EXPECT_NE(std::vector<float>(context.begin(), context.begin() + h), std::vector<float>(context.begin() + 2 * h, context.end()));
 }
 
 }  // namespace

@@ -80,18 +80,24 @@ TEST_F(GpuLoop, GpuControllersGiveTheCpuPlacementsBits) {
     for (int threads : {1, 3}) {
       auto pool = LockstepPool::create(humanoid_, PhysicsParams{}, threads);
       ASSERT_TRUE(pool);
-      for (int shards : {1, 2, 5}) {
-        const std::string where = "hidden " + std::to_string(c.hidden) + (c.goal ? " goal, " : " walk, ") +
-                                  std::to_string(threads) + " threads, " + std::to_string(shards) + " shards";
-        auto gpu = control::make_cuda_shard_controller(net, kGenomes * trials, shards);
-        ASSERT_TRUE(gpu) << gpu.status().message();
-        std::vector<float> fitness(kGenomes, -1.0f);
-        EpisodeStats stats;
-        const Status s = (*pool)->evaluate(**gpu, batch, walk, fitness.data(), &stats, goals);
-        ASSERT_TRUE(s.is_ok()) << where << ": " << s.message();
-        EXPECT_EQ(std::memcmp(fitness.data(), expect.data(), sizeof(float) * kGenomes), 0) << where;
-        EXPECT_EQ(stats.steps, want.steps) << where;
-        EXPECT_EQ(stats.falls, want.falls) << where;
+      // a slot per robot, and fewer (slots take the next robot as their episodes end)
+      for (int slots : {kGenomes * trials, 5}) {
+        for (int shards : {1, 2, 5}) {
+          const std::string where = "hidden " + std::to_string(c.hidden) + (c.goal ? " goal, " : " walk, ") +
+                                    std::to_string(threads) + " threads, " + std::to_string(shards) + " shards, " +
+                                    std::to_string(slots) + " slots";
+          auto gpu = control::make_cuda_shard_controller(net, slots, shards);
+          ASSERT_TRUE(gpu) << gpu.status().message();
+          std::vector<float> fitness(kGenomes, -1.0f);
+          EpisodeStats stats;
+          const Status s = (*pool)->evaluate(**gpu, batch, walk, fitness.data(), &stats, goals);
+          ASSERT_TRUE(s.is_ok()) << where << ": " << s.message();
+          EXPECT_EQ(std::memcmp(fitness.data(), expect.data(), sizeof(float) * kGenomes), 0) << where;
+          EXPECT_EQ(stats.steps, want.steps) << where;
+          EXPECT_EQ(stats.falls, want.falls) << where;
+          EXPECT_EQ(stats.blow_ups, want.blow_ups) << where;
+          EXPECT_EQ(stats.episodes, want.episodes) << where;
+        }
       }
     }
   }

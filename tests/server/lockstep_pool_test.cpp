@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cstring>
 #include <memory>
 #include <string>
@@ -58,7 +59,7 @@ void expect_same_stats(const EpisodeStats& got, const EpisodeStats& want, const 
   EXPECT_EQ(got.steps, want.steps) << where;
 }
 
-TEST_F(LockstepTest, FitnessIsTheWorkerPoolsAtAnyThreadAndShardCount) {
+TEST_F(LockstepTest, FitnessIsTheWorkerPoolsAtAnyThreadShardAndSlotCount) {
   EpisodeStats want;
   const std::vector<float> expect = reference(net_, genes_, kGenomes, {}, want);
   ASSERT_GT(want.falls, 0);  // both endings are exercised
@@ -66,20 +67,25 @@ TEST_F(LockstepTest, FitnessIsTheWorkerPoolsAtAnyThreadAndShardCount) {
   for (int threads : {1, 2, 3}) {
     auto pool = LockstepPool::create(humanoid_, PhysicsParams{}, threads);
     ASSERT_TRUE(pool) << pool.status().message();
-    for (int shards : {1, 2, 3}) {
-      const std::string where = std::to_string(threads) + " threads, " + std::to_string(shards) + " shards";
-      auto controller = control::make_host_shard_controller(net_, kGenomes, shards);
-      ASSERT_TRUE(controller) << controller.status().message();
-      std::vector<float> fitness(kGenomes, -1.0f);
-      EpisodeStats stats;
-      const Status s = (*pool)->evaluate(**controller, batch(kGenomes, net_), walk_, fitness.data(), &stats);
-      ASSERT_TRUE(s.is_ok()) << where << ": " << s.message();
-      EXPECT_EQ(std::memcmp(fitness.data(), expect.data(), sizeof(float) * kGenomes), 0) << where;
-      expect_same_stats(stats, want, where);
-      // a smaller evaluation on the same worlds, now owned by other workers
-      std::vector<float> fewer(3, -1.0f);
-      ASSERT_TRUE((*pool)->evaluate(**controller, batch(3, net_), walk_, fewer.data(), nullptr).is_ok());
-      EXPECT_EQ(std::memcmp(fewer.data(), expect.data(), sizeof(float) * 3), 0) << where << ", 3 genomes";
+    // slots: one per robot, fewer (slots take the next robot as their episodes end), one
+    for (int slots : {kGenomes, 4, 1}) {
+      for (int shards : {1, 2, 3}) {
+        if (shards > slots) continue;
+        const std::string where = std::to_string(threads) + " threads, " + std::to_string(shards) + " shards, " +
+                                  std::to_string(slots) + " slots";
+        auto controller = control::make_host_shard_controller(net_, slots, shards);
+        ASSERT_TRUE(controller) << controller.status().message();
+        std::vector<float> fitness(kGenomes, -1.0f);
+        EpisodeStats stats;
+        const Status s = (*pool)->evaluate(**controller, batch(kGenomes, net_), walk_, fitness.data(), &stats);
+        ASSERT_TRUE(s.is_ok()) << where << ": " << s.message();
+        EXPECT_EQ(std::memcmp(fitness.data(), expect.data(), sizeof(float) * kGenomes), 0) << where;
+        expect_same_stats(stats, want, where);
+        // a smaller evaluation on the same worlds, now running other robots
+        std::vector<float> fewer(3, -1.0f);
+        ASSERT_TRUE((*pool)->evaluate(**controller, batch(3, net_), walk_, fewer.data(), nullptr).is_ok());
+        EXPECT_EQ(std::memcmp(fewer.data(), expect.data(), sizeof(float) * 3), 0) << where << ", 3 genomes";
+      }
     }
   }
 }
@@ -93,7 +99,8 @@ TEST_F(LockstepTest, GoalFitnessIsTheMeanOverTrialsAsInTheWorkerPool) {
   EXPECT_EQ(want.episodes, kGenomes * 3);
   auto pool = LockstepPool::create(humanoid_, PhysicsParams{}, 3);
   ASSERT_TRUE(pool);
-  auto controller = control::make_host_shard_controller(net, kGenomes * 3, 2);
+  // fewer slots than robots: a slot runs several trials of different genomes
+  auto controller = control::make_host_shard_controller(net, 7, 2);
   ASSERT_TRUE(controller);
   const tasks::GenomeBatch b{genes.data(), static_cast<int>(net.genome_length()), static_cast<int>(net.genome_length()),
                              rows_.data(), kGenomes};
@@ -115,18 +122,21 @@ class FailingController final : public control::ShardController {
   int shards() const override { return inner_->shards(); }
   float* sensors() override { return inner_->sensors(); }
   float* actions() override { return inner_->actions(); }
+  control::SlotTask* tasks() override { return inner_->tasks(); }
   Status begin(const tasks::GenomeBatch& g, int trials) override { return inner_->begin(g, trials); }
-  Status launch(int shard, int first, int count, bool reset) override {
-    if (++launches_ == fail_at_) return internal_error("injected launch failure");
-    return inner_->launch(shard, first, count, reset);
+  Status launch(int shard, int first, int count) override {
+    // launches come from different workers
+    if (launches_.fetch_add(1) + 1 == fail_at_) return internal_error("injected launch failure");
+    return inner_->launch(shard, first, count);
   }
+  Expected<bool> poll(int shard) override { return inner_->poll(shard); }
   Status wait(int shard) override { return inner_->wait(shard); }
   control::ControllerTimes times() const override { return inner_->times(); }
 
  private:
   std::unique_ptr<control::ShardController> inner_;
   int fail_at_;
-  int launches_ = 0;
+  std::atomic<int> launches_{0};
 };
 
 // a controller that fails mid-episode ends the evaluation with its error; the pool then
@@ -156,13 +166,19 @@ TEST_F(LockstepTest, WhatDoesNotFitIsRefusedNamingTheLimit) {
   auto pool = LockstepPool::create(humanoid_, PhysicsParams{}, 2);
   ASSERT_TRUE(pool);
   std::vector<float> fitness(kGenomes);
-  // more robots than the controllers hold
-  auto small = control::make_host_shard_controller(net_, 4, 2);
-  ASSERT_TRUE(small);
-  Status s = (*pool)->evaluate(**small, batch(5, net_), walk_, fitness.data(), nullptr);
+  // a task naming a robot the evaluation does not have
+  auto host = control::make_host_shard_controller(net_, 4, 2);
+  ASSERT_TRUE(host);
+  ASSERT_TRUE((*host)->begin(batch(5, net_), 1).is_ok());
+  (*host)->tasks()[3] = {5, 1};
+  Status s = (*host)->launch(1, 2, 2);
   EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(s.message().find("controller robots = 5"), std::string::npos) << s.message();
-  EXPECT_NE(s.message().find("[0, 4]"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("slot 3 task robot = 5"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("[0, 5)"), std::string::npos) << s.message();
+  // slots past the controller's
+  s = (*host)->launch(1, 2, 3);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("slots [2, 5)"), std::string::npos) << s.message();
   // a network that does not fit the robot
   const ElmanShape wrong{net_.inputs + 1, 4, net_.outputs};
   auto misfit = control::make_host_shard_controller(wrong, kGenomes, 2);
