@@ -22,7 +22,7 @@
 namespace evo::control {
 
 // Limit of a controller's shard count, quoted in error messages.
-inline constexpr int kMaxShards = 64;
+inline constexpr int kMaxShards = 256;
 
 // What a slot runs in a launch.
 struct SlotTask {

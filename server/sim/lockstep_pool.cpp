@@ -1,5 +1,5 @@
-// Physics workers in lockstep with a shard controller: per shard and control step, the last
-// worker to arrive launches the shard's controllers and a waiting worker polls for the actions.
+// Physics workers in lockstep with a shard controller: per shard and control step, the last of its
+// workers to arrive launches the shard's controllers and a waiting one polls for the actions.
 #include "sim/lockstep_pool.hpp"
 
 #include <algorithm>
@@ -227,22 +227,21 @@ void LockstepPool::finish_step(int s, int k) {
 }
 
 void LockstepPool::run_worker(int index) {
-  const int threads = static_cast<int>(workers_.size());
+  // this worker's group, and its place among the group's members
+  const int group = index % groups_;
+  const int member = index / groups_;
   for (int k = 0;; ++k) {
     bool any = false;
-    for (int s = 0; s < shard_count_; ++s) {
+    for (int s = group; s < shard_count_; s += groups_) {
       if (!await_step(s, k)) continue;
       any = true;
       Shard& shard = shards_[s];
       int running = 0;
-      // this worker's slots of the shard: j % threads == index
       const int end = shard.first + shard.count;
-      for (int j = shard.first + ((index - shard.first) % threads + threads) % threads; j < end; j += threads) {
-        running += step_slot(j) ? 1 : 0;
-      }
+      for (int j = shard.first + member; j < end; j += shard.members) running += step_slot(j) ? 1 : 0;
       if (running > 0) shard.running.fetch_add(running, std::memory_order_relaxed);
-      // the last to arrive (acq_rel: it sees every worker's sensors and tasks) finishes the step
-      if (shard.arrived.fetch_add(1, std::memory_order_acq_rel) + 1 == threads) finish_step(s, k);
+      // the last to arrive (acq_rel: it sees every member's sensors and tasks) finishes the step
+      if (shard.arrived.fetch_add(1, std::memory_order_acq_rel) + 1 == shard.members) finish_step(s, k);
     }
     if (!any) return;
   }
@@ -272,12 +271,16 @@ Status LockstepPool::evaluate(control::ShardController& controller, const tasks:
   }
   slot_robot_.assign(static_cast<std::size_t>(slots), -1);
   results_.assign(static_cast<std::size_t>(robots), EpisodeResult{});
+  const int threads = static_cast<int>(workers_.size());
   shard_count_ = std::min(controller.shards(), slots);
+  groups_ = std::max(1, std::min(threads, shard_count_ / 2));
   shards_ = std::make_unique<Shard[]>(static_cast<std::size_t>(shard_count_));
   for (int s = 0; s < shard_count_; ++s) {
     Shard& shard = shards_[s];
     shard.first = static_cast<int>(static_cast<std::int64_t>(slots) * s / shard_count_);
     shard.count = static_cast<int>(static_cast<std::int64_t>(slots) * (s + 1) / shard_count_) - shard.first;
+    const int group = s % groups_;
+    shard.members = (threads - group + groups_ - 1) / groups_;  // workers w < threads with w % groups_ == group
   }
   controller_ = &controller;
   walk_ = walk;

@@ -4,16 +4,19 @@
 //   auto pool = LockstepPool::create(model, PhysicsParams{}, 16);
 //   (*pool)->evaluate(**gpu, genomes, WalkParams{}, fitness, &stats);   // genomes on the device
 //
-// The controller's slots are cut into controller.shards() contiguous shards. Slot j is stepped
-// by worker j % threads, in a world of its own (built once, reset per episode), and runs one
-// robot's episode (a genome's, or one trial of it) after another: when an episode ends, the slot
-// takes the next robot not yet started, so that every worker keeps its slots busy until the
-// robots run out. Per control step and shard: the workers read their slots' sensors into the
-// controller's host buffers, the last of them to finish launches the shard's controllers, and
-// one waiting worker polls for the actions; the workers then apply them and step the physics
-// control_every times. While one shard's controllers run, the workers step the other shards.
-// The workers meet through atomics (spinning briefly, then sleeping on them); an episode takes
-// no lock.
+// The controller's slots are cut into controller.shards() contiguous shards, and the shards and
+// the workers are dealt round-robin to G = max(1, min(threads, shards / 2)) groups, so that each
+// group has at least two shards in flight (given two) and its own workers. A slot is stepped by
+// one worker of its shard's group, in a world of its own (built once, reset per episode), and runs
+// one robot's episode (a genome's, or one trial of it) after another: when an episode ends, the
+// slot takes the next robot not yet started, so that every worker keeps its slots busy until the
+// robots run out. Per control step and shard: the group's workers read their slots' sensors into
+// the controller's host buffers, the last of them to finish launches the shard's controllers, and
+// one of them that needs the shard next polls for its actions; the workers then apply them and
+// step the physics control_every times. While one shard's controllers run, the group's workers
+// step its other shards. Only a group's workers wait for each other, so with a group per worker
+// (shards = 2 x threads) a slow episode delays no other worker. The workers meet through atomics
+// (spinning briefly, then sleeping on them); an episode takes no lock.
 //
 // A robot's fitness is the same bits as run_walk_episode gives it (the Episode loop, the same
 // Elman arithmetic): it depends on neither the thread count, the slot or shard count, the order
@@ -69,11 +72,12 @@ class LockstepPool {
   // A shard's phase is 2k while its workers may run control step k (step k's actions are in),
   // 2k + 1 once every worker is done with step k and the launch for step k + 1 is in flight,
   // and kShardOver once none of its slots runs (or the evaluation ended early).
-  struct Shard {
+  struct alignas(64) Shard {  // a cache line of its own: other groups' workers spin on theirs
     int first = 0;  // slots [first, first + count)
     int count = 0;
+    int members = 0;  // workers of its group (worker w is in group w % groups_)
     std::atomic<int> phase{0};
-    std::atomic<int> arrived{0};        // workers done with the current step
+    std::atomic<int> arrived{0};        // members done with the current step
     std::atomic<int> running{0};        // its slots that run a robot in the next step
     std::atomic<bool> polling{false};   // a worker is fetching the actions
   };
@@ -111,8 +115,9 @@ class LockstepPool {
   Status controller_error_;       // the controller's, which ended the evaluation early
 
   // the current evaluation, written before evaluation_ moves
-  std::unique_ptr<Shard[]> shards_;
+  std::unique_ptr<Shard[]> shards_;  // shard s is in group s % groups_
   int shard_count_ = 0;
+  int groups_ = 1;
   control::ShardController* controller_ = nullptr;
   WalkParams walk_;
   const Destination* destinations_ = nullptr;  // [trials], or null for the walk task

@@ -1,5 +1,6 @@
 #include "sim/walk_task.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <optional>
@@ -94,8 +95,8 @@ Expected<std::unique_ptr<WalkEvaluator>> WalkEvaluator::create(const JobModel& m
     e->pool_ = std::move(*pool);
     return e;
   }
-  auto controllers =
-      control::make_cuda_shard_controller(m.controller, kControllerShards * kSlotsPerWorker * workers, kControllerShards);
+  auto controllers = control::make_cuda_shard_controller(m.controller, kSlotsPerWorker * workers,
+                                                         std::min(kShardsPerWorker * workers, control::kMaxShards));
   if (!controllers) return controllers.status();
   auto lockstep = LockstepPool::create(*m.robot, PhysicsParams{}, workers);
   if (!lockstep) return lockstep.status();

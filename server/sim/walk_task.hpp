@@ -14,9 +14,10 @@
 
 namespace evo::sim {
 
-// Shards of the GPU controller loop: one shard's controllers run while the workers step the other.
-inline constexpr int kControllerShards = 2;
-// Controller slots per worker and shard: the robots a worker steps per shard and control step.
+// The GPU controller loop's layout (LockstepPool): shards per worker, so that each worker has a
+// group of its own with two shards in flight (one shard's controllers run while it steps the
+// other), and controller slots per worker: the robots each worker keeps in flight.
+inline constexpr int kShardsPerWorker = 2;
 inline constexpr int kSlotsPerWorker = 8;
 // placement auto picks the GPU when one Elman step costs a worker at least this share of the
 // physics time of a control step: about what the lockstep loop itself lost against the physics

@@ -17,7 +17,7 @@
 // 4. GPU controller loop (CUDA builds with a device): the lockstep pool with the batched GPU
 //    controllers over --loop-population episodes, against the physics only (3.'s replay of the
 //    same actions) on the same threads: the fraction of the physics-only throughput the whole loop
-//    keeps, for each --loop-shards x --loop-slots (slots per worker and shard). The same pool
+//    keeps, for each --loop-shards x --loop-slots (slots per worker). The same pool
 //    replaying the actions separates the loop's own cost (its atomics, one world per slot) from
 //    the controllers'. Both must give the CPU placement's fitness bits.
 //
@@ -541,7 +541,7 @@ int main(int argc, char** argv) {
   std::string loop_text = "16,64,1024";
   int loop_population = 1000;
   std::string loop_slots_text = std::to_string(evo::sim::kSlotsPerWorker);
-  std::string loop_shards_text = std::to_string(evo::sim::kControllerShards);
+  std::string loop_shards_text = "0";
   int repeats = 1;
   std::string parts_text = "scaling,steppers,share,loop";
   std::string json_path;
@@ -566,9 +566,11 @@ int main(int argc, char** argv) {
   app.add_option("--loop-hidden", loop_text, "hidden sizes of the GPU controller loop part")->capture_default_str();
   app.add_option("--loop-population", loop_population, "episodes per hidden size of the loop part")
       ->capture_default_str();
-  app.add_option("--loop-slots", loop_slots_text, "controller slots per worker and shard of the loop part")
+  app.add_option("--loop-slots", loop_slots_text, "controller slots per worker of the loop part")
       ->capture_default_str();
-  app.add_option("--loop-shards", loop_shards_text, "controller shards of the loop part")->capture_default_str();
+  app.add_option("--loop-shards", loop_shards_text,
+                 "controller shards of the loop part (0: the jobs' layout, kShardsPerWorker x threads)")
+      ->capture_default_str();
   app.add_option("--repeats", repeats, "timed repeats of every measurement (the median is reported)")
       ->capture_default_str();
   app.add_option("--parts", parts_text, "which parts to run: scaling,steppers,share,loop")->capture_default_str();
@@ -849,11 +851,12 @@ int main(int argc, char** argv) {
   // ---- 4. the GPU controller loop ----
   if (do_loop) {
     const std::vector<int> slot_counts = parse_list(loop_slots_text, "loop-slots");
-    const std::vector<int> shard_counts = parse_list(loop_shards_text, "loop-shards");
+    std::vector<int> shard_counts = parse_list(loop_shards_text, "loop-shards");
     for (int n : slot_counts) {
       if (n < 1) fail("--loop-slots: must be >= 1");
     }
-    for (int n : shard_counts) {
+    for (int& n : shard_counts) {
+      if (n == 0) n = std::min(evo::sim::kShardsPerWorker * most, evo::control::kMaxShards);
       if (n < 1 || n > evo::control::kMaxShards) fail("--loop-shards: out of range");
     }
     std::printf("\n== 4. GPU controller loop: %d episodes of %.3g s on %d threads, dWorldStep ==\n", loop_population,
@@ -877,7 +880,7 @@ int main(int argc, char** argv) {
       };
       for (int shards : shard_counts) {
         for (int per_worker : slot_counts) {
-          const int slots = shards * per_worker * most;
+          const int slots = per_worker * most;
           std::string why_not;
           const std::optional<PoolRun> gpu =
               gpu_loop_runs(**pool, g, loop_population, slots, shards, walk, repeats, why_not);
@@ -922,7 +925,7 @@ int main(int argc, char** argv) {
       }
     }
     std::printf(
-        "robot-steps/s. slots = controller slots per worker and shard; gpu loop = LockstepPool + the CUDA shard "
+        "robot-steps/s. slots = controller slots per worker; gpu loop = LockstepPool + the CUDA shard "
         "controllers; replay loop = the same pool replaying the recorded actions (its atomics and one world per "
         "slot, no Elman step); cpu ctrl = the Elman step inside the workers (3.'s own loop, one world per thread); "
         "physics = its recorded actions replayed there; x/ph = physics-only time / x's time; same bits: gpu and "

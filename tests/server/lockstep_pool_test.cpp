@@ -69,8 +69,8 @@ TEST_F(LockstepTest, FitnessIsTheWorkerPoolsAtAnyThreadShardAndSlotCount) {
     ASSERT_TRUE(pool) << pool.status().message();
     // slots: one per robot, fewer (slots take the next robot as their episodes end), one
     for (int slots : {kGenomes, 4, 1}) {
-      for (int shards : {1, 2, 3}) {
-        if (shards > slots) continue;
+      // shards: one group of workers, or (at 4 and 6, two and more threads) several
+      for (int shards : {1, 2, 3, 4, 6}) {
         const std::string where = std::to_string(threads) + " threads, " + std::to_string(shards) + " shards, " +
                                   std::to_string(slots) + " slots";
         auto controller = control::make_host_shard_controller(net_, slots, shards);
