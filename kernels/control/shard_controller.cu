@@ -13,7 +13,7 @@
 namespace evo::control {
 namespace {
 
-constexpr int kMaxWarps = 8;
+constexpr int kMaxWarps = 32;  // a block of 1024 threads: a wide network streams its weights with more loads in flight
 
 class CudaShardController final : public ShardController {
  public:

@@ -187,7 +187,7 @@ bool LockstepPool::await_step(int s, int k) {
           done = controller_->wait(s);
           break;
         }
-        for (int i = 0; i < 16; ++i) cpu_relax();
+        for (int i = 0; i < 128; ++i) cpu_relax();  // a few µs between queries, which take the driver's locks
       }
       int expected = want - 1;
       if (!done.is_ok()) {

@@ -18,7 +18,7 @@ namespace evo::sim {
 // group of its own with two shards in flight (one shard's controllers run while it steps the
 // other), and controller slots per worker: the robots each worker keeps in flight.
 inline constexpr int kShardsPerWorker = 2;
-inline constexpr int kSlotsPerWorker = 8;
+inline constexpr int kSlotsPerWorker = 16;
 // placement auto picks the GPU when one Elman step costs a worker at least this share of the
 // physics time of a control step: about what the lockstep loop itself lost against the physics
 // alone on the H100 box (docs/PHYSICS.md, "Placement").
