@@ -14,9 +14,9 @@ namespace evo::control {
 
 Status check_shard_controller(const ElmanShape& shape, int capacity, int shards) {
   if (shape.inputs < 0 || shape.hidden < 0 || shape.outputs < 0) {
-    return invalid_argument("controller shape inputs = " + std::to_string(shape.inputs) + ", hidden = " +
-                            std::to_string(shape.hidden) + ", outputs = " + std::to_string(shape.outputs) +
-                            " must be >= 0");
+    return invalid_argument("controller shape inputs = " + std::to_string(shape.inputs) +
+                            ", hidden = " + std::to_string(shape.hidden) +
+                            ", outputs = " + std::to_string(shape.outputs) + " must be >= 0");
   }
   if (capacity < 1) return invalid_argument("controller capacity = " + std::to_string(capacity) + " must be >= 1");
   if (shards < 1 || shards > kMaxShards) {

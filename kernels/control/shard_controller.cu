@@ -106,8 +106,8 @@ class CudaShardController final : public ShardController {
     // the launches map slots to genome rows on the host
     genome_rows_.resize(static_cast<std::size_t>(g.count));
     if (g.count > 0) {
-      EVO_CUDA_RETURN_IF_ERROR(cudaMemcpy(genome_rows_.data(), g.rows, genome_rows_.size() * sizeof(std::int32_t),
-                                          cudaMemcpyDeviceToHost));
+      EVO_CUDA_RETURN_IF_ERROR(
+          cudaMemcpy(genome_rows_.data(), g.rows, genome_rows_.size() * sizeof(std::int32_t), cudaMemcpyDeviceToHost));
     }
     return Status::ok();
   }
@@ -129,8 +129,8 @@ class CudaShardController final : public ShardController {
       EVO_CUDA_RETURN_IF_ERROR(cudaMemcpyAsync(d_sensors_ + first * S, h_sensors_ + first * S, n * S * sizeof(float),
                                                cudaMemcpyHostToDevice, s));
     }
-    EVO_CUDA_RETURN_IF_ERROR(cudaMemcpyAsync(d_rows_ + first, h_rows_ + first, n * sizeof(std::int32_t),
-                                             cudaMemcpyHostToDevice, s));
+    EVO_CUDA_RETURN_IF_ERROR(
+        cudaMemcpyAsync(d_rows_ + first, h_rows_ + first, n * sizeof(std::int32_t), cudaMemcpyHostToDevice, s));
     EVO_CUDA_RETURN_IF_ERROR(cudaMemcpyAsync(d_fresh_ + first, h_fresh_ + first, n, cudaMemcpyHostToDevice, s));
     EVO_CUDA_RETURN_IF_ERROR(cudaEventRecord(ev.marks[1], s));
     const ElmanBatch b{shape_,

@@ -71,7 +71,8 @@ void LockstepPool::worker_main(int index) {
     std::lock_guard lock(mutex_);
     ++started_;
     if (!physics.status().is_ok() && start_error_.is_ok()) {
-      start_error_ = Status(physics.status().code(), "worker " + std::to_string(index) + ": " + physics.status().message());
+      start_error_ =
+          Status(physics.status().code(), "worker " + std::to_string(index) + ": " + physics.status().message());
     }
   }
   arrived_.notify_all();
@@ -140,7 +141,10 @@ bool LockstepPool::step_slot(int j) {
   }
   // the slot is free: the next robot's episode, if any is left
   for (;;) {
-    const int next = next_robot_.fetch_add(1, std::memory_order_relaxed);
+    // (the load keeps idle slots from writing the counter's line every step once robots run out)
+    const int next = next_robot_.load(std::memory_order_relaxed) >= robots_
+                         ? robots_
+                         : next_robot_.fetch_add(1, std::memory_order_relaxed);
     if (next >= robots_) {
       task = {};
       return false;
@@ -303,7 +307,11 @@ Status LockstepPool::evaluate(control::ShardController& controller, const tasks:
   const int error_robot = error_robot_;
   const Status error = error_;
   lock.unlock();
-  EVO_RETURN_IF_ERROR(controlled);
+  if (!controlled.is_ok()) {
+    // launches the early end left in flight still read the genomes: they end before we return
+    for (int s = 0; s < shard_count_; ++s) static_cast<void>(controller.wait(s));
+    return controlled;
+  }
   if (error_robot >= 0) {
     return Status(error.code(), "genome " + std::to_string(error_robot / trials) + ": " + error.message());
   }

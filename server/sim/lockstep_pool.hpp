@@ -59,7 +59,8 @@ class LockstepPool {
   // (none: the walk task), writing fitness[i] (host), the mean over the trials for the goal task.
   // stats_out (may be null) gets this call's totals; returns the error of the lowest failing
   // genome (every episode runs to its end, so the error depends on no timing), or the
-  // controller's, which ends the evaluation. One call at a time runs; concurrent callers wait.
+  // controller's first error, which ends the evaluation (after the launches in flight end).
+  // One call at a time runs; concurrent callers wait.
   Status evaluate(control::ShardController& controller, const tasks::GenomeBatch& genomes, const WalkParams& walk,
                   float* fitness, EpisodeStats* stats_out, const std::vector<Destination>& destinations = {});
 
@@ -73,13 +74,13 @@ class LockstepPool {
   // 2k + 1 once every worker is done with step k and the launch for step k + 1 is in flight,
   // and kShardOver once none of its slots runs (or the evaluation ended early).
   struct alignas(64) Shard {  // a cache line of its own: other groups' workers spin on theirs
-    int first = 0;  // slots [first, first + count)
+    int first = 0;            // slots [first, first + count)
     int count = 0;
     int members = 0;  // workers of its group (worker w is in group w % groups_)
     std::atomic<int> phase{0};
-    std::atomic<int> arrived{0};        // members done with the current step
-    std::atomic<int> running{0};        // its slots that run a robot in the next step
-    std::atomic<bool> polling{false};   // a worker is fetching the actions
+    std::atomic<int> arrived{0};       // members done with the current step
+    std::atomic<int> running{0};       // its slots that run a robot in the next step
+    std::atomic<bool> polling{false};  // a worker is fetching the actions
   };
 
   LockstepPool(const RobotModel& model, const PhysicsParams& params);
@@ -109,10 +110,10 @@ class LockstepPool {
   std::int64_t evaluation_ = 0;  // evaluations handed out so far
   int started_ = 0;              // workers that are ready (ODE thread data)
   Status start_error_;
-  int finished_ = 0;              // workers done with the current evaluation
-  int error_robot_ = -1;          // lowest failing robot of the evaluation, -1 when none
+  int finished_ = 0;      // workers done with the current evaluation
+  int error_robot_ = -1;  // lowest failing robot of the evaluation, -1 when none
   Status error_;
-  Status controller_error_;       // the controller's, which ended the evaluation early
+  Status controller_error_;  // the controller's, which ended the evaluation early
 
   // the current evaluation, written before evaluation_ moves
   std::unique_ptr<Shard[]> shards_;  // shard s is in group s % groups_
@@ -123,7 +124,7 @@ class LockstepPool {
   const Destination* destinations_ = nullptr;  // [trials], or null for the walk task
   int trials_ = 1;
   int robots_ = 0;
-  std::atomic<int> next_robot_{0};  // the next robot a free slot takes
+  alignas(64) std::atomic<int> next_robot_{0};  // the next robot a free slot takes (a line of its own)
 
   // per slot, reused across evaluations: its world (built by its worker), episode and robot
   std::vector<std::optional<RobotWorld>> worlds_;

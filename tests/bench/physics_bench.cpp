@@ -43,9 +43,9 @@
 #include <vector>
 
 #include "control/elman.hpp"
+#include "control/shard_controller.hpp"
 #include "evo/elman.hpp"
 #include "evo/robot.hpp"
-#include "control/shard_controller.hpp"
 #include "sim/episode.hpp"
 #include "sim/lockstep_pool.hpp"
 #include "sim/walk_task.hpp"
@@ -441,9 +441,10 @@ class ReplayControllers final : public evo::control::ShardController {
 };
 
 // The GPU controllers over the genomes (uploaded to the device once), or why they cannot run.
-std::optional<PoolRun> gpu_loop_runs([[maybe_unused]] evo::sim::LockstepPool& pool, const Genomes& g, [[maybe_unused]] int count,
-                                     int slots, int shards, [[maybe_unused]] const WalkParams& walk,
-                                     [[maybe_unused]] int repeats, std::string& why_not) {
+std::optional<PoolRun> gpu_loop_runs([[maybe_unused]] evo::sim::LockstepPool& pool, const Genomes& g,
+                                     [[maybe_unused]] int count, int slots, int shards,
+                                     [[maybe_unused]] const WalkParams& walk, [[maybe_unused]] int repeats,
+                                     std::string& why_not) {
   auto controllers = evo::control::make_cuda_shard_controller(g.shape, slots, shards);
   if (!controllers) {
     why_not = controllers.status().message();

@@ -33,9 +33,8 @@ TEST(ElmanCuda, IsBitIdenticalToTheCpuReference) {
   struct Case {
     int hidden, robots, warps;
   };
-  for (const Case& c :
-       {Case{1, 1, 1}, Case{7, 13, 2}, Case{64, 1000, 4}, Case{1000, 50, 8}, Case{1024, 20, 32}, Case{2048, 8, 16},
-        Case{32, 10000, 4}}) {
+  for (const Case& c : {Case{1, 1, 1}, Case{7, 13, 2}, Case{64, 1000, 4}, Case{1000, 50, 8}, Case{1024, 20, 32},
+                        Case{2048, 8, 16}, Case{32, 10000, 4}}) {
     const ElmanShape shape{41, c.hidden, 15};
     const std::int64_t stride = (shape.genome_length() + 31) / 32 * 32;
     const int genomes = c.robots < 64 ? c.robots : 64;

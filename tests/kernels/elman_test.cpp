@@ -98,7 +98,8 @@ TEST(Elman, IdleRobotsAreUntouchedAndFreshOnesStartFromAnEmptyContext) {
   EXPECT_EQ(std::vector<float>(y.begin() + 2 * a, y.end()), first_y);
   EXPECT_EQ(std::vector<float>(context.begin() + 2 * h, context.end()), first_context);
   // robot 0, which kept its context, does not
-  EXPECT_NE(std::vector<float>(context.begin(), context.begin() + h), std::vector<float>(context.begin() + 2 * h, context.end()));
+  EXPECT_NE(std::vector<float>(context.begin(), context.begin() + h),
+            std::vector<float>(context.begin() + 2 * h, context.end()));
 }
 
 }  // namespace

@@ -70,9 +70,10 @@ TEST_F(GpuLoop, GpuControllersGiveTheCpuPlacementsBits) {
     ASSERT_TRUE(cpu);
     std::vector<float> expect(kGenomes);
     EpisodeStats want;
-    ASSERT_TRUE((*cpu)->evaluate(net, genes.data(), net.genome_length(), rows.data(), kGenomes, walk, expect.data(),
-                                 &want, goals)
-                    .is_ok());
+    ASSERT_TRUE(
+        (*cpu)
+            ->evaluate(net, genes.data(), net.genome_length(), rows.data(), kGenomes, walk, expect.data(), &want, goals)
+            .is_ok());
     const DeviceCopy<float> d_genes(genes);
     const DeviceCopy<std::int32_t> d_rows(rows);
     const tasks::GenomeBatch batch{d_genes.get(), static_cast<int>(net.genome_length()),

@@ -5,9 +5,12 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
 #include <cstring>
+#include <future>
 #include <memory>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -162,6 +165,87 @@ TEST_F(LockstepTest, AFailedLaunchEndsTheEvaluationAndThePoolGoesOn) {
   expect_same_stats(stats, want, "after the failure");
 }
 
+// the reference controller, its launches ending later on a thread of their own, as on a GPU: poll()
+// says false until then (so that the workers sleep on the odd phase and one of them polls); the
+// n-th poll can fail
+class LateController final : public control::ShardController {
+ public:
+  LateController(std::unique_ptr<control::ShardController> inner, int fail_poll_at)
+      : inner_(std::move(inner)), fail_poll_at_(fail_poll_at), shards_(static_cast<std::size_t>(inner_->shards())) {}
+  const ElmanShape& shape() const override { return inner_->shape(); }
+  int capacity() const override { return inner_->capacity(); }
+  int shards() const override { return inner_->shards(); }
+  float* sensors() override { return inner_->sensors(); }
+  float* actions() override { return inner_->actions(); }
+  control::SlotTask* tasks() override { return inner_->tasks(); }
+  Status begin(const tasks::GenomeBatch& g, int trials) override { return inner_->begin(g, trials); }
+  Status launch(int shard, int first, int count) override {
+    InFlight& f = shards_[static_cast<std::size_t>(shard)];
+    const auto delay = std::chrono::microseconds((++f.launches * 7919 + shard * 31) % 700);
+    f.done = std::async(std::launch::async, [this, shard, first, count, delay] {
+      std::this_thread::sleep_for(delay);
+      return inner_->launch(shard, first, count);
+    });
+    return Status::ok();
+  }
+  Expected<bool> poll(int shard) override {
+    if (polls_.fetch_add(1) + 1 == fail_poll_at_) return internal_error("injected poll failure");
+    InFlight& f = shards_[static_cast<std::size_t>(shard)];
+    if (!f.done.valid()) return true;
+    if (f.done.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return false;
+    EVO_RETURN_IF_ERROR(f.done.get());
+    return true;
+  }
+  Status wait(int shard) override {
+    InFlight& f = shards_[static_cast<std::size_t>(shard)];
+    return f.done.valid() ? f.done.get() : Status::ok();
+  }
+  control::ControllerTimes times() const override { return inner_->times(); }
+  int polls() const { return polls_.load(); }
+
+ private:
+  struct InFlight {
+    int launches = 0;
+    std::future<Status> done;  // valid while a launch is pending
+  };
+  std::unique_ptr<control::ShardController> inner_;
+  int fail_poll_at_;
+  std::atomic<int> polls_{0};
+  std::vector<InFlight> shards_;
+};
+
+TEST_F(LockstepTest, LateActionsGiveTheSameBitsAndAFailedPollEndsTheEvaluation) {
+  EpisodeStats want;
+  const std::vector<float> expect = reference(net_, genes_, kGenomes, {}, want);
+  for (int threads : {2, 3}) {
+    auto pool = LockstepPool::create(humanoid_, PhysicsParams{}, threads);
+    ASSERT_TRUE(pool);
+    for (int slots : {kGenomes, 4}) {
+      for (int shards : {2, 4}) {
+        const std::string where = std::to_string(threads) + " threads, " + std::to_string(shards) + " shards, " +
+                                  std::to_string(slots) + " slots";
+        auto host = control::make_host_shard_controller(net_, slots, shards);
+        ASSERT_TRUE(host);
+        LateController late(std::move(*host), 0);
+        std::vector<float> fitness(kGenomes, -1.0f);
+        EpisodeStats stats;
+        const Status s = (*pool)->evaluate(late, batch(kGenomes, net_), walk_, fitness.data(), &stats);
+        ASSERT_TRUE(s.is_ok()) << where << ": " << s.message();
+        EXPECT_GT(late.polls(), 0) << where;
+        EXPECT_EQ(std::memcmp(fitness.data(), expect.data(), sizeof(float) * kGenomes), 0) << where;
+        expect_same_stats(stats, want, where);
+
+        auto again = control::make_host_shard_controller(net_, slots, shards);
+        ASSERT_TRUE(again);
+        LateController failing(std::move(*again), 37);
+        const Status f = (*pool)->evaluate(failing, batch(kGenomes, net_), walk_, fitness.data(), nullptr);
+        EXPECT_EQ(f.code(), StatusCode::kInternal) << where;
+        EXPECT_NE(f.message().find("injected poll failure"), std::string::npos) << where << ": " << f.message();
+      }
+    }
+  }
+}
+
 TEST_F(LockstepTest, WhatDoesNotFitIsRefusedNamingTheLimit) {
   auto pool = LockstepPool::create(humanoid_, PhysicsParams{}, 2);
   ASSERT_TRUE(pool);
@@ -186,7 +270,7 @@ TEST_F(LockstepTest, WhatDoesNotFitIsRefusedNamingTheLimit) {
   s = (*pool)->evaluate(**misfit, batch(kGenomes, wrong), walk_, fitness.data(), nullptr);
   EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
   EXPECT_NE(s.message().find("elman inputs = " + std::to_string(wrong.inputs)), std::string::npos) << s.message();
-  // controllers of no slots, and a thread count past the limit
+  // controllers of no shards, and a thread count past the limit
   auto none = control::make_host_shard_controller(net_, kGenomes, 0);
   ASSERT_FALSE(none);
   EXPECT_NE(none.status().message().find("controller shards = 0"), std::string::npos) << none.status().message();
