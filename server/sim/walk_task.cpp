@@ -8,7 +8,6 @@
 #include <vector>
 
 #include "control/elman.hpp"
-#include "es/population.hpp"
 #include "evo/log.hpp"
 #include "evo/parallel.hpp"
 

@@ -115,11 +115,11 @@ TEST_F(LockstepTest, GoalFitnessIsTheMeanOverTrialsAsInTheWorkerPool) {
   expect_same_stats(stats, want, "goal");
 }
 
-// the reference controller, failing its n-th launch
-class FailingController final : public control::ShardController {
+// a controller that passes every call on to the reference, for the test controllers below to
+// change one or two of them
+class ForwardingController : public control::ShardController {
  public:
-  FailingController(std::unique_ptr<control::ShardController> inner, int fail_at)
-      : inner_(std::move(inner)), fail_at_(fail_at) {}
+  explicit ForwardingController(std::unique_ptr<control::ShardController> inner) : inner_(std::move(inner)) {}
   const ElmanShape& shape() const override { return inner_->shape(); }
   int capacity() const override { return inner_->capacity(); }
   int shards() const override { return inner_->shards(); }
@@ -127,17 +127,27 @@ class FailingController final : public control::ShardController {
   float* actions() override { return inner_->actions(); }
   control::SlotTask* tasks() override { return inner_->tasks(); }
   Status begin(const tasks::GenomeBatch& g, int trials) override { return inner_->begin(g, trials); }
+  Status launch(int shard, int first, int count) override { return inner_->launch(shard, first, count); }
+  Expected<bool> poll(int shard) override { return inner_->poll(shard); }
+  Status wait(int shard) override { return inner_->wait(shard); }
+  control::ControllerTimes times() const override { return inner_->times(); }
+
+ protected:
+  std::unique_ptr<control::ShardController> inner_;
+};
+
+// the reference controller, failing its n-th launch
+class FailingController final : public ForwardingController {
+ public:
+  FailingController(std::unique_ptr<control::ShardController> inner, int fail_at)
+      : ForwardingController(std::move(inner)), fail_at_(fail_at) {}
   Status launch(int shard, int first, int count) override {
     // launches come from different workers
     if (launches_.fetch_add(1) + 1 == fail_at_) return internal_error("injected launch failure");
     return inner_->launch(shard, first, count);
   }
-  Expected<bool> poll(int shard) override { return inner_->poll(shard); }
-  Status wait(int shard) override { return inner_->wait(shard); }
-  control::ControllerTimes times() const override { return inner_->times(); }
 
  private:
-  std::unique_ptr<control::ShardController> inner_;
   int fail_at_;
   std::atomic<int> launches_{0};
 };
@@ -168,17 +178,12 @@ TEST_F(LockstepTest, AFailedLaunchEndsTheEvaluationAndThePoolGoesOn) {
 // the reference controller, its launches ending later on a thread of their own, as on a GPU: poll()
 // says false until then (so that the workers sleep on the odd phase and one of them polls); the
 // n-th poll can fail
-class LateController final : public control::ShardController {
+class LateController final : public ForwardingController {
  public:
   LateController(std::unique_ptr<control::ShardController> inner, int fail_poll_at)
-      : inner_(std::move(inner)), fail_poll_at_(fail_poll_at), shards_(static_cast<std::size_t>(inner_->shards())) {}
-  const ElmanShape& shape() const override { return inner_->shape(); }
-  int capacity() const override { return inner_->capacity(); }
-  int shards() const override { return inner_->shards(); }
-  float* sensors() override { return inner_->sensors(); }
-  float* actions() override { return inner_->actions(); }
-  control::SlotTask* tasks() override { return inner_->tasks(); }
-  Status begin(const tasks::GenomeBatch& g, int trials) override { return inner_->begin(g, trials); }
+      : ForwardingController(std::move(inner)),
+        fail_poll_at_(fail_poll_at),
+        shards_(static_cast<std::size_t>(inner_->shards())) {}
   Status launch(int shard, int first, int count) override {
     InFlight& f = shards_[static_cast<std::size_t>(shard)];
     const auto delay = std::chrono::microseconds((++f.launches * 7919 + shard * 31) % 700);
@@ -200,7 +205,6 @@ class LateController final : public control::ShardController {
     InFlight& f = shards_[static_cast<std::size_t>(shard)];
     return f.done.valid() ? f.done.get() : Status::ok();
   }
-  control::ControllerTimes times() const override { return inner_->times(); }
   int polls() const { return polls_.load(); }
 
  private:
@@ -208,7 +212,6 @@ class LateController final : public control::ShardController {
     int launches = 0;
     std::future<Status> done;  // valid while a launch is pending
   };
-  std::unique_ptr<control::ShardController> inner_;
   int fail_poll_at_;
   std::atomic<int> polls_{0};
   std::vector<InFlight> shards_;
