@@ -176,10 +176,8 @@ TEST_F(EpisodeTest, PoolFitnessIsBitIdenticalAtAnyThreadCount) {
       ASSERT_TRUE(s.is_ok()) << s.message();
       EXPECT_EQ(std::memcmp(fitness.data(), expect.data(), sizeof(float) * kGenomes), 0)
           << threads << " threads, round " << round;
-      EXPECT_EQ(stats.episodes, want.episodes);
-      EXPECT_EQ(stats.falls, want.falls);
-      EXPECT_EQ(stats.blow_ups, want.blow_ups);
-      EXPECT_EQ(stats.steps, want.steps);
+      testing::expect_same_episode_stats(stats, want,
+                                         std::to_string(threads) + " threads, round " + std::to_string(round));
     }
   }
   EXPECT_GT(want.falls, 0);  // both endings are exercised

@@ -94,10 +94,7 @@ TEST_F(GpuLoop, GpuControllersGiveTheCpuPlacementsBits) {
           const Status s = (*pool)->evaluate(**gpu, batch, walk, fitness.data(), &stats, goals);
           ASSERT_TRUE(s.is_ok()) << where << ": " << s.message();
           EXPECT_EQ(std::memcmp(fitness.data(), expect.data(), sizeof(float) * kGenomes), 0) << where;
-          EXPECT_EQ(stats.steps, want.steps) << where;
-          EXPECT_EQ(stats.falls, want.falls) << where;
-          EXPECT_EQ(stats.blow_ups, want.blow_ups) << where;
-          EXPECT_EQ(stats.episodes, want.episodes) << where;
+          testing::expect_same_episode_stats(stats, want, where);
         }
       }
     }

@@ -21,6 +21,7 @@
 namespace evo::sim {
 namespace {
 
+using testing::expect_same_episode_stats;
 using testing::random_genomes;
 
 constexpr int kGenomes = 10;
@@ -55,13 +56,6 @@ class LockstepTest : public testing::PhysicsTest {
   }
 };
 
-void expect_same_stats(const EpisodeStats& got, const EpisodeStats& want, const std::string& where) {
-  EXPECT_EQ(got.episodes, want.episodes) << where;
-  EXPECT_EQ(got.falls, want.falls) << where;
-  EXPECT_EQ(got.blow_ups, want.blow_ups) << where;
-  EXPECT_EQ(got.steps, want.steps) << where;
-}
-
 TEST_F(LockstepTest, FitnessIsTheWorkerPoolsAtAnyThreadShardAndSlotCount) {
   EpisodeStats want;
   const std::vector<float> expect = reference(net_, genes_, kGenomes, {}, want);
@@ -83,7 +77,7 @@ TEST_F(LockstepTest, FitnessIsTheWorkerPoolsAtAnyThreadShardAndSlotCount) {
         const Status s = (*pool)->evaluate(**controller, batch(kGenomes, net_), walk_, fitness.data(), &stats);
         ASSERT_TRUE(s.is_ok()) << where << ": " << s.message();
         EXPECT_EQ(std::memcmp(fitness.data(), expect.data(), sizeof(float) * kGenomes), 0) << where;
-        expect_same_stats(stats, want, where);
+        expect_same_episode_stats(stats, want, where);
         // a smaller evaluation on the same worlds, now running other robots
         std::vector<float> fewer(3, -1.0f);
         ASSERT_TRUE((*pool)->evaluate(**controller, batch(3, net_), walk_, fewer.data(), nullptr).is_ok());
@@ -112,7 +106,7 @@ TEST_F(LockstepTest, GoalFitnessIsTheMeanOverTrialsAsInTheWorkerPool) {
   const Status s = (*pool)->evaluate(**controller, b, walk_, fitness.data(), &stats, goals);
   ASSERT_TRUE(s.is_ok()) << s.message();
   EXPECT_EQ(std::memcmp(fitness.data(), expect.data(), sizeof(float) * kGenomes), 0);
-  expect_same_stats(stats, want, "goal");
+  expect_same_episode_stats(stats, want, "goal");
 }
 
 // a controller that passes every call on to the reference, for the test controllers below to
@@ -172,7 +166,7 @@ TEST_F(LockstepTest, AFailedLaunchEndsTheEvaluationAndThePoolGoesOn) {
   EpisodeStats stats;
   ASSERT_TRUE((*pool)->evaluate(**working, batch(kGenomes, net_), walk_, fitness.data(), &stats).is_ok());
   EXPECT_EQ(std::memcmp(fitness.data(), expect.data(), sizeof(float) * kGenomes), 0);
-  expect_same_stats(stats, want, "after the failure");
+  expect_same_episode_stats(stats, want, "after the failure");
 }
 
 // the reference controller, its launches ending later on a thread of their own, as on a GPU: poll()
@@ -236,7 +230,7 @@ TEST_F(LockstepTest, LateActionsGiveTheSameBitsAndAFailedPollEndsTheEvaluation) 
         ASSERT_TRUE(s.is_ok()) << where << ": " << s.message();
         EXPECT_GT(late.polls(), 0) << where;
         EXPECT_EQ(std::memcmp(fitness.data(), expect.data(), sizeof(float) * kGenomes), 0) << where;
-        expect_same_stats(stats, want, where);
+        expect_same_episode_stats(stats, want, where);
 
         auto again = control::make_host_shard_controller(net_, slots, shards);
         ASSERT_TRUE(again);

@@ -7,12 +7,14 @@
 #include <cstdint>
 #include <optional>
 #include <random>
+#include <string>
 #include <string_view>
 #include <vector>
 
 #include "evo/elman.hpp"
 
 #include "evo/robot.hpp"
+#include "sim/worker_pool.hpp"
 #include "sim/world.hpp"
 
 namespace evo::testing {
@@ -35,6 +37,15 @@ inline std::vector<float> random_genomes(const ElmanShape& net, int n, float sca
 
 // ODE initialised, this thread's ThreadPhysics, and the humanoid; a test that provokes ODE
 // messages on purpose sets expected_messages_.
+// Two evaluations ran the same episodes: the same counts of episodes, falls, blow-ups and steps.
+inline void expect_same_episode_stats(const sim::EpisodeStats& got, const sim::EpisodeStats& want,
+                                      const std::string& where) {
+  EXPECT_EQ(got.episodes, want.episodes) << where;
+  EXPECT_EQ(got.falls, want.falls) << where;
+  EXPECT_EQ(got.blow_ups, want.blow_ups) << where;
+  EXPECT_EQ(got.steps, want.steps) << where;
+}
+
 class PhysicsTest : public ::testing::Test {
  protected:
   void SetUp() override {
