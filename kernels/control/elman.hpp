@@ -9,7 +9,8 @@
 
 namespace evo::control {
 
-// A batch of robots; all arrays on the host (reference) or the device (CUDA).
+// A batch of robots; all arrays on the host (reference), or where the device reaches them (CUDA:
+// device memory, or mapped pinned host memory).
 struct ElmanBatch {
   ElmanShape shape;
   const float* genes;        // genome rows (layout in evo/elman.hpp)

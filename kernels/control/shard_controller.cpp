@@ -88,11 +88,11 @@ class HostShardController final : public ShardController {
         tasks_(static_cast<std::size_t>(capacity)),
         rows_(static_cast<std::size_t>(capacity)),
         fresh_(static_cast<std::size_t>(capacity)),
-        times_(static_cast<std::size_t>(shards)) {}
+        seconds_(static_cast<std::size_t>(shards), 0.0) {}
 
   const ElmanShape& shape() const override { return shape_; }
   int capacity() const override { return capacity_; }
-  int shards() const override { return static_cast<int>(times_.size()); }
+  int shards() const override { return static_cast<int>(seconds_.size()); }
   float* sensors() override { return sensors_.data(); }
   float* actions() override { return actions_.data(); }
   SlotTask* tasks() override { return tasks_.data(); }
@@ -122,7 +122,7 @@ class HostShardController final : public ShardController {
                        actions_.data() + static_cast<std::int64_t>(first) * shape_.outputs,
                        fresh_.data() + first};
     elman_step_ref(b, 1);
-    times_[static_cast<std::size_t>(shard)].controller_seconds +=
+    seconds_[static_cast<std::size_t>(shard)] +=
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return Status::ok();
   }
@@ -133,12 +133,9 @@ class HostShardController final : public ShardController {
   }
   Status wait(int shard) override { return check_launch(*this, shard, 0, 0); }
 
-  ControllerTimes times() const override {
-    ControllerTimes sum;
-    for (const ControllerTimes& t : times_) {
-      sum.controller_seconds += t.controller_seconds;
-      sum.transfer_seconds += t.transfer_seconds;
-    }
+  double controller_seconds() const override {
+    double sum = 0.0;
+    for (double s : seconds_) sum += s;
     return sum;
   }
 
@@ -149,7 +146,7 @@ class HostShardController final : public ShardController {
   std::vector<SlotTask> tasks_;
   std::vector<std::int32_t> rows_;  // [capacity] the launch's genome row per slot
   std::vector<std::uint8_t> fresh_;
-  std::vector<ControllerTimes> times_;  // per shard (shards may launch from different threads)
+  std::vector<double> seconds_;  // per shard (shards may launch from different threads)
   const float* genes_ = nullptr;
   std::int64_t row_stride_ = 0;
   std::vector<std::int32_t> genome_rows_;  // begin()'s rows

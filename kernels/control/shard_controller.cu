@@ -1,4 +1,5 @@
-// The GPU shard controller: device genomes, pinned sensor and action buffers, a stream per slot.
+// The GPU shard controller: device genomes and contexts; sensors, tasks and actions in mapped
+// pinned host memory that the kernel reads and writes; a stream per shard.
 #include <cuda_runtime.h>
 
 #include <algorithm>
@@ -23,7 +24,7 @@ class CudaShardController final : public ShardController {
         // a warp per 32 neurons of the wider layer, so that small networks keep their warps busy
         warps_(std::clamp((std::max(shape.hidden, shape.outputs) + 31) / 32, 1, kMaxWarps)),
         streams_(static_cast<std::size_t>(shards), nullptr),
-        events_(static_cast<std::size_t>(shards)) {}
+        launches_(static_cast<std::size_t>(shards)) {}
 
   ~CudaShardController() override {
     // nothing may still read the pinned buffers when they are freed
@@ -31,10 +32,11 @@ class CudaShardController final : public ShardController {
       if (s) cudaStreamSynchronize(s);
     for (cudaStream_t s : streams_)
       if (s) cudaStreamDestroy(s);
-    for (SlotEvents& e : events_)
-      for (cudaEvent_t ev : e.marks)
-        if (ev) cudaEventDestroy(ev);
-    if (device_) cudaFree(device_);
+    for (Launch& l : launches_) {
+      if (l.start) cudaEventDestroy(l.start);
+      if (l.done) cudaEventDestroy(l.done);
+    }
+    if (d_context_) cudaFree(d_context_);
     if (host_) cudaFreeHost(host_);
   }
 
@@ -49,40 +51,40 @@ class CudaShardController final : public ShardController {
       return unavailable("walk.placement = gpu, but no CUDA device is usable on this machine");
     }
     const auto n = static_cast<std::size_t>(capacity_);
-    const std::size_t sensor_bytes = n * shape_.inputs * sizeof(float);
-    const std::size_t action_bytes = n * shape_.outputs * sizeof(float);
     const std::size_t context_bytes = n * shape_.hidden * sizeof(float);
-    const std::size_t row_bytes = n * sizeof(std::int32_t);
-    const std::size_t bytes = sensor_bytes + action_bytes + context_bytes + row_bytes + n;
     std::size_t free_bytes = 0;
     std::size_t total_bytes = 0;
     EVO_CUDA_RETURN_IF_ERROR(cudaMemGetInfo(&free_bytes, &total_bytes));
-    if (bytes > free_bytes) {
-      return resource_exhausted("the GPU controllers need " + std::to_string(bytes) + " bytes of device memory; " +
-                                std::to_string(free_bytes) + " are free of " + std::to_string(total_bytes));
+    if (context_bytes > free_bytes) {
+      return resource_exhausted("the GPU controllers need " + std::to_string(context_bytes) +
+                                " bytes of device memory; " + std::to_string(free_bytes) + " are free of " +
+                                std::to_string(total_bytes));
     }
-    // device and pinned host memory alike: sensors, actions, rows, fresh flags (then context on
-    // the device, tasks on the host); the row array's offset keeps every array aligned
-    EVO_CUDA_RETURN_IF_ERROR(cudaMalloc(&device_, bytes));
-    char* p = static_cast<char*>(device_);
-    d_sensors_ = reinterpret_cast<float*>(p);
-    d_actions_ = reinterpret_cast<float*>(p + sensor_bytes);
-    d_rows_ = reinterpret_cast<std::int32_t*>(p + sensor_bytes + action_bytes);
-    d_context_ = reinterpret_cast<float*>(p + sensor_bytes + action_bytes + row_bytes);
-    d_fresh_ = reinterpret_cast<std::uint8_t*>(p + sensor_bytes + action_bytes + row_bytes + context_bytes);
+    // only the context lives on the device; the kernel reads sensors, rows and fresh flags and
+    // writes actions in mapped host memory, so that a launch is one kernel and no copies
+    EVO_CUDA_RETURN_IF_ERROR(cudaMalloc(&d_context_, std::max<std::size_t>(context_bytes, 1)));
+    const std::size_t sensor_bytes = n * shape_.inputs * sizeof(float);
+    const std::size_t action_bytes = n * shape_.outputs * sizeof(float);
+    const std::size_t row_bytes = n * sizeof(std::int32_t);
     const std::size_t task_bytes = n * sizeof(SlotTask);
-    EVO_CUDA_RETURN_IF_ERROR(cudaMallocHost(&host_, sensor_bytes + action_bytes + row_bytes + task_bytes + n));
+    // one mapped pinned allocation: sensors, actions, rows, tasks, fresh flags (the float and
+    // int32 arrays first, so that every array is aligned)
+    EVO_CUDA_RETURN_IF_ERROR(
+        cudaHostAlloc(&host_, sensor_bytes + action_bytes + row_bytes + task_bytes + n, cudaHostAllocMapped));
     char* h = static_cast<char*>(host_);
     h_sensors_ = reinterpret_cast<float*>(h);
     h_actions_ = reinterpret_cast<float*>(h + sensor_bytes);
     h_rows_ = reinterpret_cast<std::int32_t*>(h + sensor_bytes + action_bytes);
     h_tasks_ = reinterpret_cast<SlotTask*>(h + sensor_bytes + action_bytes + row_bytes);
     h_fresh_ = reinterpret_cast<std::uint8_t*>(h + sensor_bytes + action_bytes + row_bytes + task_bytes);
+    void* mapped = nullptr;
+    EVO_CUDA_RETURN_IF_ERROR(cudaHostGetDevicePointer(&mapped, host_, 0));
+    mapped_offset_ = static_cast<char*>(mapped) - h;
     for (cudaStream_t& s : streams_) EVO_CUDA_RETURN_IF_ERROR(cudaStreamCreateWithFlags(&s, cudaStreamNonBlocking));
-    // the last mark is waited on: blocking, so that the waiting thread leaves its core to the physics
-    for (SlotEvents& e : events_) {
-      for (int k = 0; k < 3; ++k) EVO_CUDA_RETURN_IF_ERROR(cudaEventCreate(&e.marks[k]));
-      EVO_CUDA_RETURN_IF_ERROR(cudaEventCreateWithFlags(&e.marks[3], cudaEventBlockingSync));
+    // the done event is waited on: blocking, so that the waiting thread leaves its core to the physics
+    for (Launch& l : launches_) {
+      EVO_CUDA_RETURN_IF_ERROR(cudaEventCreate(&l.start));
+      EVO_CUDA_RETURN_IF_ERROR(cudaEventCreateWithFlags(&l.done, cudaEventBlockingSync));
     }
     return Status::ok();
   }
@@ -98,7 +100,7 @@ class CudaShardController final : public ShardController {
     EVO_RETURN_IF_ERROR(check_begin(*this, g, trials));
     // a shard left busy by a failed evaluation must not read the buffers the workers now fill
     for (cudaStream_t s : streams_) EVO_CUDA_RETURN_IF_ERROR(cudaStreamSynchronize(s));
-    for (SlotEvents& e : events_) e.pending = false;
+    for (Launch& l : launches_) l.pending = false;
     genes_ = g.genes;
     row_stride_ = g.row_stride;
     trials_ = trials;
@@ -114,70 +116,52 @@ class CudaShardController final : public ShardController {
 
   Status launch(int shard, int first, int count) override {
     EVO_RETURN_IF_ERROR(check_launch(*this, shard, first, count));
-    SlotEvents& ev = events_[static_cast<std::size_t>(shard)];
-    ev.pending = false;
+    Launch& l = launches_[static_cast<std::size_t>(shard)];
+    l.pending = false;
     if (count == 0) return Status::ok();
     EVO_RETURN_IF_ERROR(map_tasks(h_tasks_, first, count, genome_rows_.data(), trials_, robots_, h_rows_, h_fresh_));
     cudaStream_t s = streams_[static_cast<std::size_t>(shard)];
     const auto S = static_cast<std::size_t>(shape_.inputs);
     const auto A = static_cast<std::size_t>(shape_.outputs);
     const auto H = static_cast<std::size_t>(shape_.hidden);
-    const auto n = static_cast<std::size_t>(count);
-    // marks: start, inputs on the device, actions computed, actions on the host
-    EVO_CUDA_RETURN_IF_ERROR(cudaEventRecord(ev.marks[0], s));
-    if (S > 0) {
-      EVO_CUDA_RETURN_IF_ERROR(cudaMemcpyAsync(d_sensors_ + first * S, h_sensors_ + first * S, n * S * sizeof(float),
-                                               cudaMemcpyHostToDevice, s));
-    }
-    EVO_CUDA_RETURN_IF_ERROR(
-        cudaMemcpyAsync(d_rows_ + first, h_rows_ + first, n * sizeof(std::int32_t), cudaMemcpyHostToDevice, s));
-    EVO_CUDA_RETURN_IF_ERROR(cudaMemcpyAsync(d_fresh_ + first, h_fresh_ + first, n, cudaMemcpyHostToDevice, s));
-    EVO_CUDA_RETURN_IF_ERROR(cudaEventRecord(ev.marks[1], s));
     const ElmanBatch b{shape_,
                        genes_,
                        row_stride_,
-                       d_rows_ + first,
+                       mapped(h_rows_ + first),
                        count,
-                       d_sensors_ + first * S,
+                       mapped(h_sensors_ + first * S),
                        d_context_ + first * H,
-                       d_actions_ + first * A,
-                       d_fresh_ + first};
+                       mapped(h_actions_ + first * A),
+                       mapped(h_fresh_ + first)};
+    EVO_CUDA_RETURN_IF_ERROR(cudaEventRecord(l.start, s));
     EVO_RETURN_IF_ERROR(elman_step_cuda(b, s, warps_));
-    EVO_CUDA_RETURN_IF_ERROR(cudaEventRecord(ev.marks[2], s));
-    if (A > 0) {
-      EVO_CUDA_RETURN_IF_ERROR(cudaMemcpyAsync(h_actions_ + first * A, d_actions_ + first * A, n * A * sizeof(float),
-                                               cudaMemcpyDeviceToHost, s));
-    }
-    EVO_CUDA_RETURN_IF_ERROR(cudaEventRecord(ev.marks[3], s));
-    ev.pending = true;
+    EVO_CUDA_RETURN_IF_ERROR(cudaEventRecord(l.done, s));
+    l.pending = true;
     return Status::ok();
   }
 
   Expected<bool> poll(int shard) override {
     EVO_RETURN_IF_ERROR(check_launch(*this, shard, 0, 0));
-    SlotEvents& ev = events_[static_cast<std::size_t>(shard)];
-    if (!ev.pending) return true;
-    const cudaError_t done = cudaEventQuery(ev.marks[3]);
+    Launch& l = launches_[static_cast<std::size_t>(shard)];
+    if (!l.pending) return true;
+    const cudaError_t done = cudaEventQuery(l.done);
     if (done == cudaErrorNotReady) return false;
     EVO_RETURN_IF_ERROR(gpu::cuda_status(done, "shard controller step"));
-    EVO_RETURN_IF_ERROR(finish(ev));
+    EVO_RETURN_IF_ERROR(finish(l));
     return true;
   }
 
   Status wait(int shard) override {
     EVO_RETURN_IF_ERROR(check_launch(*this, shard, 0, 0));
-    SlotEvents& ev = events_[static_cast<std::size_t>(shard)];
-    if (!ev.pending) return Status::ok();
-    EVO_RETURN_IF_ERROR(gpu::cuda_status(cudaEventSynchronize(ev.marks[3]), "shard controller step"));
-    return finish(ev);
+    Launch& l = launches_[static_cast<std::size_t>(shard)];
+    if (!l.pending) return Status::ok();
+    EVO_RETURN_IF_ERROR(gpu::cuda_status(cudaEventSynchronize(l.done), "shard controller step"));
+    return finish(l);
   }
 
-  ControllerTimes times() const override {
-    ControllerTimes sum;
-    for (const SlotEvents& e : events_) {
-      sum.controller_seconds += e.times.controller_seconds;
-      sum.transfer_seconds += e.times.transfer_seconds;
-    }
+  double controller_seconds() const override {
+    double sum = 0.0;
+    for (const Launch& l : launches_) sum += l.seconds;
     return sum;
   }
 
@@ -186,19 +170,16 @@ class CudaShardController final : public ShardController {
   int capacity_;
   int warps_;
   std::vector<cudaStream_t> streams_;
-  struct SlotEvents {
-    cudaEvent_t marks[4] = {};  // see launch()
-    bool pending = false;       // a launch not yet polled or waited to its end
-    ControllerTimes times;      // this shard's launches (shards finish on different threads)
+  struct Launch {
+    cudaEvent_t start = nullptr;  // recorded before the kernel
+    cudaEvent_t done = nullptr;   // after it: the actions are in host memory
+    bool pending = false;         // a launch not yet polled or waited to its end
+    double seconds = 0.0;         // this shard's launches (shards finish on different threads)
   };
-  std::vector<SlotEvents> events_;
-  void* device_ = nullptr;  // one allocation: sensors, actions, rows, context, fresh flags
-  float* d_sensors_ = nullptr;
-  float* d_actions_ = nullptr;
-  std::int32_t* d_rows_ = nullptr;
+  std::vector<Launch> launches_;
   float* d_context_ = nullptr;
-  std::uint8_t* d_fresh_ = nullptr;
-  void* host_ = nullptr;  // one pinned allocation: sensors, actions, rows, tasks, fresh flags
+  void* host_ = nullptr;              // one mapped pinned allocation: sensors, actions, rows, tasks, fresh flags
+  std::ptrdiff_t mapped_offset_ = 0;  // device address of host_ minus host_
   float* h_sensors_ = nullptr;
   float* h_actions_ = nullptr;
   std::int32_t* h_rows_ = nullptr;
@@ -210,15 +191,18 @@ class CudaShardController final : public ShardController {
   int trials_ = 1;
   int robots_ = 0;
 
-  // a launch has ended: its marks' times join the shard's
-  Status finish(SlotEvents& ev) {
-    ev.pending = false;
-    float ms[3] = {};
-    for (int k = 0; k < 3; ++k) {
-      EVO_CUDA_RETURN_IF_ERROR(cudaEventElapsedTime(&ms[k], ev.marks[k], ev.marks[k + 1]));
-    }
-    ev.times.transfer_seconds += 1e-3 * (ms[0] + ms[2]);
-    ev.times.controller_seconds += 1e-3 * ms[1];
+  // the device's address of a byte of host_
+  template <class T>
+  T* mapped(T* host) const {
+    return reinterpret_cast<T*>(reinterpret_cast<char*>(host) + mapped_offset_);
+  }
+
+  // a launch has ended: its time joins the shard's
+  Status finish(Launch& l) {
+    l.pending = false;
+    float ms = 0.0f;
+    EVO_CUDA_RETURN_IF_ERROR(cudaEventElapsedTime(&ms, l.start, l.done));
+    l.seconds += 1e-3 * ms;
     return Status::ok();
   }
 };

@@ -6,7 +6,7 @@
 //   auto gpu = make_cuda_shard_controller(shape, slots, 2);   // or make_host_shard_controller
 //   (*gpu)->begin(genomes, trials);         // robot r runs genome genomes.rows[r / trials]
 //   // workers write tasks() and sensors() of slots first .. first + count - 1, then:
-//   (*gpu)->launch(shard, first, count);    // the copies in, the forward kernel, the copy back
+//   (*gpu)->launch(shard, first, count);    // the forward kernel, reading and writing host memory
 //   while (!*(*gpu)->poll(shard)) {}        // or wait(shard); then actions() rows are written
 //
 // Both controllers compute the bits of control::elman_step_robot.
@@ -29,13 +29,6 @@ struct SlotTask {
   static constexpr std::int32_t kIdle = -1;
   std::int32_t robot = kIdle;  // the robot whose control step this is, or kIdle (skipped)
   std::int32_t fresh = 0;      // 1: the robot's episode starts (its context starts empty)
-};
-
-// Time the controllers spent, summed over launches since the controller was made, s. On the GPU
-// it is device time from events (it overlaps the workers' physics); on the host, wall time.
-struct ControllerTimes {
-  double controller_seconds = 0.0;  // the Elman steps
-  double transfer_seconds = 0.0;    // sensor, task and action copies
 };
 
 class ShardController {
@@ -68,15 +61,18 @@ class ShardController {
   // Blocks until the shard's last launch has written its actions rows (on the GPU without
   // spinning, so that the waiting thread leaves its core to the physics).
   virtual Status wait(int shard) = 0;
-  // The time spent by every launch that was polled or waited to its end.
-  virtual ControllerTimes times() const = 0;
+  // Seconds spent by every launch that was polled or waited to its end. On the GPU it is device
+  // time from events, the kernel's reads of sensors and writes of actions included (it overlaps
+  // the workers' physics); on the host, wall time.
+  virtual double controller_seconds() const = 0;
 };
 
 // The reference: each launch runs elman_step_ref on the calling thread (genomes in host memory).
 Expected<std::unique_ptr<ShardController>> make_host_shard_controller(const ElmanShape& shape, int capacity,
                                                                       int shards);
 
-// The GPU controller: device-resident genomes, sensors, tasks and actions through pinned buffers,
+// The GPU controller: device-resident genomes and contexts; sensors, tasks and actions in mapped
+// pinned host memory, read and written by the kernel itself (a launch is one kernel, no copies);
 // a stream per shard. Fails without a usable device, in a
 // build without CUDA, or when inputs + hidden + 1 exceeds kMaxCudaHiddenRow (control/elman.hpp).
 Expected<std::unique_ptr<ShardController>> make_cuda_shard_controller(const ElmanShape& shape, int capacity,

@@ -85,7 +85,6 @@ Expected<RunResult> run_job(const RunSetup& setup, RunHooks& hooks) {
     report.set_blow_ups(after.blow_ups - before.blow_ups);
     report.set_physics_steps(after.steps - before.steps);
     report.set_controller_seconds(after.controller_seconds - before.controller_seconds);
-    report.set_transfer_seconds(after.transfer_seconds - before.transfer_seconds);
   };
 
   // the wall-time limit is judged on the reports' own clock, so the record shows why the job stopped

@@ -264,7 +264,7 @@ Status LockstepPool::evaluate(control::ShardController& controller, const tasks:
   if (fitness == nullptr) return invalid_argument("evaluate: fitness must not be null");
   const int trials = goal ? static_cast<int>(destinations.size()) : 1;
   EVO_RETURN_IF_ERROR(controller.begin(genomes, trials));
-  const control::ControllerTimes times_before = controller.times();
+  const double controller_seconds_before = controller.controller_seconds();
   const int robots = genomes.count * trials;
 
   // the workers are idle: size the per-slot and per-robot state and cut the shards
@@ -318,9 +318,7 @@ Status LockstepPool::evaluate(control::ShardController& controller, const tasks:
 
   // the episodes' outcomes, in robot order
   EpisodeStats stats;
-  const control::ControllerTimes times_after = controller.times();
-  stats.controller_seconds = times_after.controller_seconds - times_before.controller_seconds;
-  stats.transfer_seconds = times_after.transfer_seconds - times_before.transfer_seconds;
+  stats.controller_seconds = controller.controller_seconds() - controller_seconds_before;
   robot_fitness_.resize(static_cast<std::size_t>(robots));
   for (int r = 0; r < robots; ++r) {
     const EpisodeResult& result = results_[static_cast<std::size_t>(r)];

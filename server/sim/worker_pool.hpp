@@ -39,8 +39,7 @@ struct EpisodeStats {
   std::int64_t blow_ups = 0;  // episodes ended by a non-finite world (the counted warning; fitness NaN)
   std::int64_t steps = 0;     // physics steps over all episodes
   // the batched controllers of the lockstep pool (zero inside the workers), overlapping the physics, s
-  double controller_seconds = 0.0;  // Elman steps
-  double transfer_seconds = 0.0;    // sensor and action copies
+  double controller_seconds = 0.0;  // Elman steps (on the GPU with their reads and writes of host memory)
 
   EpisodeStats& operator+=(const EpisodeStats& o) {
     episodes += o.episodes;
@@ -48,7 +47,6 @@ struct EpisodeStats {
     blow_ups += o.blow_ups;
     steps += o.steps;
     controller_seconds += o.controller_seconds;
-    transfer_seconds += o.transfer_seconds;
     return *this;
   }
 };

@@ -428,7 +428,7 @@ class ReplayControllers final : public evo::control::ShardController {
   }
   evo::Expected<bool> poll(int) override { return true; }
   evo::Status wait(int) override { return evo::Status::ok(); }
-  evo::control::ControllerTimes times() const override { return {}; }
+  double controller_seconds() const override { return 0.0; }
 
  private:
   ElmanShape shape_;
@@ -917,7 +917,6 @@ int main(int argc, char** argv) {
             row["gpu_loop"] = timing(gpu->wall_s, gpu->walls, gpu->steps_per_s());
             row["gpu_loop_of_physics_only"] = of_phys(gpu->wall_s);
             row["gpu_controller_seconds"] = gpu->stats.controller_seconds;
-            row["gpu_transfer_seconds"] = gpu->stats.transfer_seconds;
           } else {
             row["gpu_loop_skipped"] = why_not;
           }

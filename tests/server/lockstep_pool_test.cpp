@@ -124,7 +124,7 @@ class ForwardingController : public control::ShardController {
   Status launch(int shard, int first, int count) override { return inner_->launch(shard, first, count); }
   Expected<bool> poll(int shard) override { return inner_->poll(shard); }
   Status wait(int shard) override { return inner_->wait(shard); }
-  control::ControllerTimes times() const override { return inner_->times(); }
+  double controller_seconds() const override { return inner_->controller_seconds(); }
 
  protected:
   std::unique_ptr<control::ShardController> inner_;
