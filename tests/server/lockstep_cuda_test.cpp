@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "control/shard_controller.hpp"
+#include "device_copy.hpp"
 #include "es/engine.hpp"
 #include "physics_fixture.hpp"
 #include "sim/lockstep_pool.hpp"
@@ -21,25 +22,9 @@
 namespace evo::sim {
 namespace {
 
+using evo::testing::DeviceCopy;
 using evo::testing::expect_same_snapshot;
 using evo::testing::random_genomes;
-
-// a device copy of a host vector, freed with the object
-template <class T>
-class DeviceCopy {
- public:
-  explicit DeviceCopy(const std::vector<T>& host) {
-    EXPECT_EQ(cudaMalloc(&p_, host.size() * sizeof(T)), cudaSuccess);
-    EXPECT_EQ(cudaMemcpy(p_, host.data(), host.size() * sizeof(T), cudaMemcpyHostToDevice), cudaSuccess);
-  }
-  ~DeviceCopy() { cudaFree(p_); }
-  DeviceCopy(const DeviceCopy&) = delete;
-  DeviceCopy& operator=(const DeviceCopy&) = delete;
-  const T* get() const { return p_; }
-
- private:
-  T* p_ = nullptr;
-};
 
 class GpuLoop : public testing::PhysicsTest {
  protected:
