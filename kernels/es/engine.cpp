@@ -12,6 +12,7 @@
 #include "es/breed.hpp"
 #include "es/host_state.hpp"
 #include "es/replace.hpp"
+#include "es/select.hpp"
 #include "es/stats.hpp"
 #include "evo/parallel.hpp"
 #include "tasks/analytic.hpp"
@@ -128,6 +129,14 @@ Status check_snapshot(const EsConstants& c, const Snapshot& s) {
   if (s.champion.slot < -1 || s.champion.slot >= c.slots) {
     return snapshot_error("champion.slot = " + std::to_string(s.champion.slot) +
                           " is not in [-1, slots = " + std::to_string(c.slots) + ")");
+  }
+  // the step writes the parents best first, and the CUDA step ranks the pool by that order
+  for (std::size_t i = 1; i < s.parent_fitness.size(); ++i) {
+    if (descending_key(s.parent_fitness[i]) < descending_key(s.parent_fitness[i - 1])) {
+      return snapshot_error("parent_fitness[" + std::to_string(i) + "] = " + std::to_string(s.parent_fitness[i]) +
+                            " is better than parent_fitness[" + std::to_string(i - 1) +
+                            "] = " + std::to_string(s.parent_fitness[i - 1]) + ": parents are stored best first");
+    }
   }
   EVO_RETURN_IF_ERROR(check_slots(c, "parent_slot", s.parent_slot));
   EVO_RETURN_IF_ERROR(check_slots(c, "plan_a", s.plan_a));

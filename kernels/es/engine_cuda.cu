@@ -1,5 +1,6 @@
 // The CUDA engine: the population resident in one device allocation, every operator a
-// kernel on one stream, and only GenerationStats copied back each generation.
+// kernel on one stream, and only GenerationStats reaching the host each generation (the step
+// writes them to mapped pinned memory).
 #include <cuda_runtime.h>
 
 #include <algorithm>
@@ -113,7 +114,11 @@ class CudaEngine final : public Engine {
     state_bytes_ = static_cast<std::size_t>(static_cast<char*>(replace_.sort_scratch) - static_cast<char*>(arena_));
     EVO_RETURN_IF_ERROR(prepare_replace_cuda(c_, replace_));
     EVO_CUDA_RETURN_IF_ERROR(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking));
-    EVO_CUDA_RETURN_IF_ERROR(cudaMallocHost(&h_stats_, sizeof(GenerationStats)));
+    // the step writes each generation's statistics here too: fetch_stats() only synchronises
+    EVO_CUDA_RETURN_IF_ERROR(cudaHostAlloc(&h_stats_, sizeof(GenerationStats), cudaHostAllocMapped));
+    void* mapped_stats = nullptr;
+    EVO_CUDA_RETURN_IF_ERROR(cudaHostGetDevicePointer(&mapped_stats, h_stats_, 0));
+    replace_.host_stats = static_cast<GenerationStats*>(mapped_stats);
     if (evaluator_ != nullptr) {
       // the evaluator's fitness, and for one that reads host memory the genomes and their rows
       const PopulationSizes s = population_sizes(c_);
@@ -271,9 +276,8 @@ class CudaEngine final : public Engine {
     return Status::ok();
   }
 
+  // the statistics of the step queued last, which it wrote to mapped host memory
   Expected<GenerationStats> fetch_stats() {
-    EVO_CUDA_RETURN_IF_ERROR(
-        cudaMemcpyAsync(h_stats_, view_.stats, sizeof(GenerationStats), cudaMemcpyDeviceToHost, stream_));
     EVO_CUDA_RETURN_IF_ERROR(cudaStreamSynchronize(stream_));
     return *h_stats_;
   }
@@ -289,11 +293,11 @@ class CudaEngine final : public Engine {
   cudaStream_t stream_ = nullptr;
   cudaEvent_t start_ = nullptr;
   cudaEvent_t stop_ = nullptr;
-  GenerationStats* h_stats_ = nullptr;  // pinned
-  TaskEvaluator* evaluator_;             // null: the analytic task
-  float* h_fitness_ = nullptr;           // pinned [offspring], with an evaluator
-  std::int32_t* h_rows_ = nullptr;       // pinned [offspring], with a host-memory evaluator
-  float* h_genes_ = nullptr;             // pinned [genes], with a host-memory evaluator
+  GenerationStats* h_stats_ = nullptr;  // mapped pinned: each step's statistics
+  TaskEvaluator* evaluator_;            // null: the analytic task
+  float* h_fitness_ = nullptr;          // pinned [offspring], with an evaluator
+  std::int32_t* h_rows_ = nullptr;      // pinned [offspring], with a host-memory evaluator
+  float* h_genes_ = nullptr;            // pinned [genes], with a host-memory evaluator
   std::int64_t generation_ = 0;
 };
 

@@ -1,9 +1,13 @@
-// CUDA replacement: CUB radix sort of the pool's keys, then one block that does the rest
-// of the step (replace.hpp) so that a generation costs few launches at small sizes.
-#include <cub/block/block_radix_sort.cuh>
+// CUDA replacement (replace.hpp), by pool size: up to kFusedMaxPool entries the whole step runs
+// in one block, in shared memory; a larger pool runs it on a cooperative grid of one block per SM
+// while its offspring fit kMaxSortedChunks sort chunks; the rest is ranked by CUB's device radix
+// sort, then one block does the rest of the step. The first two rank by merging the offspring
+// into the parents (merge_ranks). All three give replace_ref's bits.
+#include <cooperative_groups.h>
 #include <cub/block/block_scan.cuh>
 #include <cub/device/device_radix_sort.cuh>
 
+#include <algorithm>
 #include <utility>
 
 #include "es/replace.hpp"
@@ -18,19 +22,21 @@ constexpr int kKeyThreads = 256;
 constexpr int kStepThreads = 512;  // one block; the results do not depend on this
 constexpr int kScanItems = 8;
 constexpr int kScanChunk = kStepThreads * kScanItems;
-// pools up to this size are ranked inside the step kernel (saving two launches a generation)
-constexpr int kSortItems = 4;
-constexpr int kFusedSortMaxPool = kStepThreads * kSortItems;
+// pools up to this size run the whole step in one kernel, in shared memory
+constexpr int kFusedMaxPool = 2048;
+// a larger pool runs the step on a cooperative grid, whose blocks sort the offspring in chunks
+// of kGridSortChunk in shared memory (8 bytes each): up to kMaxSortedChunks chunks (and as many
+// parents, for generation 0), else the device sort
+constexpr int kGridSortChunk = 2048;
+constexpr std::size_t kGridSortBytes = kGridSortChunk * sizeof(std::uint64_t);
 
 using ScanU64 = cub::BlockScan<std::uint64_t, kStepThreads>;
 using ScanI32 = cub::BlockScan<std::int32_t, kStepThreads>;
-using BlockSort = cub::BlockRadixSort<std::uint32_t, kStepThreads, kSortItems, std::int32_t>;
 
 struct StepShared {
   union {
     ScanU64::TempStorage u64;
     ScanI32::TempStorage i32;
-    BlockSort::TempStorage sort;
   } scan;
 };
 
@@ -42,23 +48,23 @@ __global__ void __launch_bounds__(kKeyThreads) key_kernel(PopulationView v, Repl
   v.entries[e] = e;
 }
 
-// Inclusive prefix sums of value(i) for i in [0, n), chunk by chunk, each thread taking
-// kScanItems consecutive items (their loads in flight together); store(i, sum) for each
-// i. Returns the total to every thread.
+// Inclusive prefix sums, from `carry`, of value(i) for i in [begin, end), chunk by chunk,
+// each thread taking kScanItems consecutive items (their loads in flight together);
+// store(i, sum) for each i. Returns carry plus the range's total to every thread.
 template <class T, class Scan, class Value, class Store>
-__device__ T block_inclusive_scan(typename Scan::TempStorage& tmp, int n, Value value, Store store) {
-  T carry = 0;
-  for (int base = 0; base < n; base += kScanChunk) {
+__device__ T block_inclusive_scan(typename Scan::TempStorage& tmp, int begin, int end, T carry, Value value,
+                                  Store store) {
+  for (int base = begin; base < end; base += kScanChunk) {
     const int first = base + static_cast<int>(threadIdx.x) * kScanItems;
     T x[kScanItems];
 #pragma unroll
-    for (int t = 0; t < kScanItems; ++t) x[t] = first + t < n ? static_cast<T>(value(first + t)) : T{0};
+    for (int t = 0; t < kScanItems; ++t) x[t] = first + t < end ? static_cast<T>(value(first + t)) : T{0};
     T inclusive[kScanItems];
     T chunk_total;
     Scan(tmp).InclusiveSum(x, inclusive, chunk_total);
 #pragma unroll
     for (int t = 0; t < kScanItems; ++t) {
-      if (first + t < n) store(first + t, carry + inclusive[t]);
+      if (first + t < end) store(first + t, carry + inclusive[t]);
     }
     carry += chunk_total;
     __syncthreads();
@@ -86,127 +92,466 @@ __device__ int block_partition_point(int n, Pred pred) {
   return lo;
 }
 
-// The roulette wheel: in dynamic shared memory when it fits (binary searches then cost
-// shared-memory latency, not global), else v.prefix.
-extern __shared__ std::uint64_t s_wheel[];
+// Where the step reads and writes the ranked pool and its working arrays: shared memory in the
+// fused step, global memory (the view's arrays) in the step after a device sort.
+struct StepMemory {
+  const std::uint32_t* key;   // [n] keys by rank
+  const std::int32_t* entry;  // [n] pool entries by rank
+  const float* fitness;       // [n] fitness by rank, or null: read through entry
+  std::uint64_t* wheel;       // [n] the pool's, then the parents' roulette wheel
+  std::int32_t* counts;       // [n] survivors per rank
+  float* parent_fitness;      // [mu] the new parents' fitness, best first
+  std::int32_t* slot_used;    // [slots]
+};
 
-// kFusedSort: rank the pool here (it has at most kFusedSortMaxPool entries); otherwise
-// key_kernel and CUB's device radix sort have ranked it. Both sorts are stable radix
-// sorts of the same keys, so they give the same order.
-template <bool kFusedSort>
-__global__ void __launch_bounds__(kStepThreads)
-    step_kernel(EsConstants c, PopulationView v, ReplaceArgs a, bool shared_wheel) {
-  __shared__ StepShared sh;
-  std::uint64_t* wheel = shared_wheel ? s_wheel : v.prefix;
+// The new parents' statistics, their sums in lane_sum order, run by warp 0 (lane 0 stores them,
+// in v.stats and host_stats when that is not null).
+__device__ void write_stats(const ReplaceArgs& a, const PopulationView& v, const float* parent_fitness,
+                            int parents_finite, int best_entry, const Champion& champion, GenerationStats* host_stats) {
+  const double mean =
+      lane_sum_warp(parents_finite, [&](int i) { return static_cast<double>(parent_fitness[i]); }) / parents_finite;
+  const double sq = lane_sum_warp(parents_finite, [&](int i) {
+    const double d = static_cast<double>(parent_fitness[i]) - mean;
+    return d * d;
+  });
+  if (threadIdx.x == 0) {
+    *v.stats = make_stats(a, *v.stats, parent_fitness, parents_finite, mean, sq, best_entry, champion);
+    if (host_stats != nullptr) *host_stats = *v.stats;
+  }
+}
+
+// Everything after the ranking (replace.hpp): wheel, elitism and roulette, survivors,
+// champion and statistics, the next offspring's rows, the next pairs.
+__device__ void finish_step(const EsConstants& c, const PopulationView& v, const ReplaceArgs& a, StepShared& sh,
+                            const StepMemory& m, GenerationStats* host_stats) {
   const int tid = static_cast<int>(threadIdx.x);
   const int n = a.parents_in + a.offspring_in;
-  // pool entries are read through these; v.parent_* are the old parents, v.next_parent_* the new
   auto slot_of = [&](int e) { return e < a.parents_in ? v.parent_slot[e] : v.offspring_slot[e - a.parents_in]; };
-  auto fitness_of = [&](int e) {
+  auto fitness_at = [&](int p) {
+    if (m.fitness != nullptr) return m.fitness[p];
+    const int e = m.entry[p];
     return e < a.parents_in ? v.parent_fitness[e] : v.offspring_fitness[e - a.parents_in];
   };
 
-  // rank (entries past n sort last: their key ties the non-finite ones, their index is larger)
-  if constexpr (kFusedSort) {
-    std::uint32_t keys[kSortItems];
-    std::int32_t entries[kSortItems];
-#pragma unroll
-    for (int t = 0; t < kSortItems; ++t) {
-      const int e = tid * kSortItems + t;
-      keys[t] = e < n ? descending_key(fitness_of(e)) : kNonFiniteKey;
-      entries[t] = e;
-    }
-    BlockSort(sh.scan.sort).Sort(keys, entries);
-#pragma unroll
-    for (int t = 0; t < kSortItems; ++t) {
-      const int p = tid * kSortItems + t;
-      if (p < n) {
-        v.sorted_keys[p] = keys[t];
-        v.sorted_entries[p] = entries[t];
-      }
-    }
-    __syncthreads();
-  }
-
   // wheel over the ranked pool
-  const int n_finite = block_partition_point(n, [&](int p) { return v.sorted_keys[p] != kNonFiniteKey; });
-  const float f_best = fitness_of(v.sorted_entries[0]);
-  const float f_worst = n_finite > 0 ? fitness_of(v.sorted_entries[n_finite - 1]) : f_best;
+  const int n_finite = block_partition_point(n, [&](int p) { return m.key[p] != kNonFiniteKey; });
+  const float f_best = fitness_at(0);
+  const float f_worst = n_finite > 0 ? fitness_at(n_finite - 1) : f_best;
   const std::uint64_t total = block_inclusive_scan<std::uint64_t, ScanU64>(
-      sh.scan.u64, n,
-      [&](int p) -> std::uint64_t {
-        return shaped_weight(c.shaping, fitness_of(v.sorted_entries[p]), p, n_finite, f_best, f_worst);
-      },
-      [&](int p, std::uint64_t s) { wheel[p] = s; });
+      sh.scan.u64, 0, n, std::uint64_t{0},
+      [&](int p) -> std::uint64_t { return shaped_weight(c.shaping, fitness_at(p), p, n_finite, f_best, f_worst); },
+      [&](int p, std::uint64_t sum) { m.wheel[p] = sum; });
 
   // elitism, then roulette (integer atomics: the counts do not depend on their order)
-  for (int p = tid; p < n; p += kStepThreads) v.counts[p] = p < a.elites ? 1 : 0;
+  for (int p = tid; p < n; p += kStepThreads) m.counts[p] = p < a.elites ? 1 : 0;
   __syncthreads();
   for (int d = tid; d < c.mu - a.elites; d += kStepThreads) {
-    atomicAdd(&v.counts[roulette_pick(wheel, n, replacement_draw(c, a.generation, d, total))], 1);
+    atomicAdd(&m.counts[roulette_pick(m.wheel, n, replacement_draw(c, a.generation, d, total))], 1);
   }
   __syncthreads();
 
   // survivors in rank order: exclusive scan of the counts gives each position's first seat
   block_inclusive_scan<std::int32_t, ScanI32>(
-      sh.scan.i32, n, [&](int p) { return v.counts[p]; },
+      sh.scan.i32, 0, n, std::int32_t{0}, [&](int p) { return m.counts[p]; },
       [&](int p, std::int32_t end) {
-        const int e = v.sorted_entries[p];
-        const int slot = slot_of(e);
-        const float f = fitness_of(e);
-        for (int seat = end - v.counts[p]; seat < end; ++seat) {
+        const int slot = slot_of(m.entry[p]);
+        const float f = fitness_at(p);
+        for (int seat = end - m.counts[p]; seat < end; ++seat) {
           v.next_parent_slot[seat] = slot;
           v.next_parent_fitness[seat] = f;
+          if (m.parent_fitness != v.next_parent_fitness) m.parent_fitness[seat] = f;
         }
       });
   __syncthreads();
-  const std::int32_t* parent_slot = v.next_parent_slot;
-  const float* parent_fitness = v.next_parent_fitness;
+  const float* parent_fitness = m.parent_fitness;
 
   // champion, and the finite parents' sums in lane_sum order (warp 0)
+  const int best_entry = m.entry[0];
   if (tid == 0 && n_finite > 0 && improves_champion(*v.champion, f_best)) {
-    *v.champion = {slot_of(v.sorted_entries[0]), f_best, static_cast<std::int64_t>(a.generation)};
+    *v.champion = {slot_of(best_entry), f_best, static_cast<std::int64_t>(a.generation)};
   }
   const int parents_finite = block_partition_point(c.mu, [&](int i) { return is_finite(parent_fitness[i]); });
-  if (tid < kSumLanes) {
-    const double mean =
-        lane_sum_warp(parents_finite, [&](int i) { return static_cast<double>(parent_fitness[i]); }) / parents_finite;
-    const double sq = lane_sum_warp(parents_finite, [&](int i) {
-      const double d = static_cast<double>(parent_fitness[i]) - mean;
-      return d * d;
-    });
-    if (tid == 0) {
-      *v.stats = make_stats(a, *v.stats, parent_fitness, parents_finite, mean, sq, v.sorted_entries[0], *v.champion);
-    }
-  }
+  if (tid < kSumLanes) write_stats(a, v, parent_fitness, parents_finite, best_entry, *v.champion, host_stats);
 
   // rows for the next offspring: the first lambda rows that nobody holds
-  for (int s = tid; s < c.slots; s += kStepThreads) v.slot_used[s] = 0;
+  for (int s = tid; s < c.slots; s += kStepThreads) m.slot_used[s] = 0;
   __syncthreads();
-  for (int i = tid; i < c.mu; i += kStepThreads) v.slot_used[parent_slot[i]] = 1;
-  if (tid == 0 && v.champion->slot >= 0) v.slot_used[v.champion->slot] = 1;
+  for (int i = tid; i < c.mu; i += kStepThreads) m.slot_used[v.next_parent_slot[i]] = 1;
+  if (tid == 0 && v.champion->slot >= 0) m.slot_used[v.champion->slot] = 1;
   __syncthreads();
   block_inclusive_scan<std::int32_t, ScanI32>(
-      sh.scan.i32, c.slots, [&](int s) { return 1 - v.slot_used[s]; },
+      sh.scan.i32, 0, c.slots, std::int32_t{0}, [&](int s) { return 1 - m.slot_used[s]; },
       [&](int s, std::int32_t free_through) {
-        if (!v.slot_used[s] && free_through <= c.lambda) v.offspring_slot[free_through - 1] = s;
+        if (!m.slot_used[s] && free_through <= c.lambda) v.offspring_slot[free_through - 1] = s;
       });
 
   // next selection: the parents' wheel, then the pairs
   const float p_best = parent_fitness[0];
   const float p_worst = parents_finite > 0 ? parent_fitness[parents_finite - 1] : p_best;
   const std::uint64_t parent_total = block_inclusive_scan<std::uint64_t, ScanU64>(
-      sh.scan.u64, c.mu,
+      sh.scan.u64, 0, c.mu, std::uint64_t{0},
       [&](int i) -> std::uint64_t {
         return shaped_weight(c.shaping, parent_fitness[i], i, parents_finite, p_best, p_worst);
       },
-      [&](int i, std::uint64_t s) { wheel[i] = s; });
+      [&](int i, std::uint64_t sum) { m.wheel[i] = sum; });
   // the parent wheel must be complete before any pair reads it (the scan ends on a barrier)
   PopulationView next = v;
   next.parent_slot = v.next_parent_slot;
   for (int p = tid; 2 * p < c.lambda; p += kStepThreads) {
-    write_pair(c, next, plan_pair(c, a.generation + 1, p, wheel, parent_total), p);
+    write_pair(c, next, plan_pair(c, a.generation + 1, p, m.wheel, parent_total), p);
   }
+}
+
+// n rounded up to a power of two.
+__host__ __device__ inline std::uint32_t pow2_at_least(int n) {
+  std::uint32_t p = 1;
+  while (p < static_cast<std::uint32_t>(n)) p *= 2;
+  return p;
+}
+
+// The fused step's shared memory, in bytes from its start (host and device compute the same).
+struct FusedLayout {
+  std::uint32_t sort_items;  // offspring_in rounded up to a power of two: the bitonic sort's width
+  std::uint32_t key, entry, fitness, counts, parent_fitness, slot_used, bytes;
+};
+
+__host__ __device__ inline FusedLayout fused_layout(const EsConstants& c, const ReplaceArgs& a) {
+  const std::uint32_t n = static_cast<std::uint32_t>(a.parents_in + a.offspring_in);
+  FusedLayout l{};
+  l.sort_items = pow2_at_least(a.offspring_in);
+  // the wheel comes first (8-byte aligned) and doubles as the sort's buffer
+  l.key = 8 * (n > l.sort_items ? n : l.sort_items);
+  l.entry = l.key + 4 * n;
+  l.fitness = l.entry + 4 * n;
+  l.counts = l.fitness + 4 * n;  // holds the parents' keys while ranking
+  l.parent_fitness = l.counts + 4 * n;
+  l.slot_used = l.parent_fitness + 4 * static_cast<std::uint32_t>(c.mu);
+  l.bytes = l.slot_used + 4 * static_cast<std::uint32_t>(c.slots);
+  return l;
+}
+
+// How many of n ascending values get(0), get(1), ... are below x (kStrict: at or below x).
+template <bool kStrict, class T, class Get>
+__device__ int count_below(int n, Get get, T x) {
+  int lo = 0;
+  while (n > 0) {
+    const int half = n / 2;
+    const T v = get(lo + half);
+    if (kStrict ? v <= x : v < x) {
+      lo += half + 1;
+      n -= half + 1;
+    } else {
+      n = half;
+    }
+  }
+  return lo;
+}
+
+// Offspring [first, first + count) by key, each key with its offspring index below it, sorted
+// ascending into `sorted` [width, a power of two >= count] by a bitonic sort, the padding last.
+// Keys and indices together are distinct, so this is the order of a stable sort of the keys.
+__device__ void sort_offspring(const PopulationView& v, int first, int count, std::uint64_t* sorted, int width) {
+  const int tid = static_cast<int>(threadIdx.x);
+  for (int t = tid; t < width; t += kStepThreads) {
+    const int j = first + t;
+    sorted[t] =
+        t < count ? static_cast<std::uint64_t>(descending_key(v.offspring_fitness[j])) << 32 | static_cast<unsigned>(j)
+                  : ~std::uint64_t{0};
+  }
+  __syncthreads();
+  for (int size = 2; size <= width; size *= 2) {
+    for (int stride = size / 2; stride > 0; stride /= 2) {
+      for (int t = tid; t < width / 2; t += kStepThreads) {
+        const int i = 2 * t - (t & (stride - 1));  // t with a zero bit inserted at `stride`
+        const int k = i + stride;
+        const std::uint64_t x = sorted[i];
+        const std::uint64_t y = sorted[k];
+        if ((x > y) == ((i & size) == 0)) {
+          sorted[i] = y;
+          sorted[k] = x;
+        }
+      }
+      __syncthreads();
+    }
+  }
+}
+
+// The most chunks of sorted offspring that merge_ranks searches.
+constexpr int kMaxSortedChunks = 8;
+
+// How many of the `count` sorted offspring values, in chunks of `chunk` each sorted on its
+// own, are below x: the chunks' binary searches run in lockstep, so that their loads overlap.
+__device__ int count_below_chunks(const std::uint64_t* sorted, int count, int chunk, std::uint64_t x) {
+  int lo[kMaxSortedChunks];
+  int len[kMaxSortedChunks];
+#pragma unroll
+  for (int k = 0; k < kMaxSortedChunks; ++k) {
+    lo[k] = k * chunk;
+    len[k] = max(0, min(chunk, count - k * chunk));
+  }
+  int searching = 1;
+  while (searching) {
+    searching = 0;
+#pragma unroll
+    for (int k = 0; k < kMaxSortedChunks; ++k) {
+      if (len[k] == 0) continue;
+      const int half = len[k] / 2;
+      if (sorted[lo[k] + half] < x) {
+        lo[k] += half + 1;
+        len[k] -= half + 1;
+      } else {
+        len[k] = half;
+      }
+      searching |= len[k];
+    }
+  }
+  int below = 0;
+#pragma unroll
+  for (int k = 0; k < kMaxSortedChunks; ++k) below += max(0, min(lo[k] - k * chunk, count - k * chunk));
+  return below;
+}
+
+// Ranking by merge: the parents are best first already (the step writes them in rank order),
+// so an entry's rank in a stable sort of the pool is its place among its own kind plus how many
+// of the other kind rank before it (on a tie the parents, which come first in the pool).
+// `sorted` holds the offspring's sort_offspring values in chunks of `chunk` (at most
+// kMaxSortedChunks); rank(r, key, entry) receives each entry's rank.
+template <class ParentKey, class Rank>
+__device__ void merge_ranks(const ReplaceArgs& a, const std::uint64_t* sorted, int chunk, ParentKey parent_key,
+                            int first, int step, Rank rank) {
+  const int n = a.parents_in + a.offspring_in;
+  for (int e = first; e < n; e += step) {
+    if (e < a.parents_in) {
+      const std::uint32_t k = parent_key(e);
+      rank(e + count_below_chunks(sorted, a.offspring_in, chunk, static_cast<std::uint64_t>(k) << 32), k, e);
+    } else {
+      const std::uint64_t x = sorted[e - a.parents_in];
+      const auto k = static_cast<std::uint32_t>(x >> 32);
+      const int j = static_cast<int>(x & 0xFFFFFFFFu);
+      rank(count_below_chunks(sorted, a.offspring_in, chunk, x) + count_below<true>(a.parents_in, parent_key, k), k,
+           a.parents_in + j);
+    }
+  }
+}
+
+extern __shared__ __align__(16) unsigned char s_step[];
+
+// The whole step for a pool of at most kFusedMaxPool entries, in one block with every array in
+// shared memory, ranked by merge_ranks.
+__global__ void __launch_bounds__(kStepThreads)
+    fused_step_kernel(EsConstants c, PopulationView v, ReplaceArgs a, GenerationStats* host_stats) {
+  __shared__ StepShared sh;
+  const FusedLayout l = fused_layout(c, a);
+  const int tid = static_cast<int>(threadIdx.x);
+  auto* sorted = reinterpret_cast<std::uint64_t*>(s_step);
+  auto* key = reinterpret_cast<std::uint32_t*>(s_step + l.key);
+  auto* entry = reinterpret_cast<std::int32_t*>(s_step + l.entry);
+  auto* fitness = reinterpret_cast<float*>(s_step + l.fitness);
+  auto* parent_key = reinterpret_cast<std::uint32_t*>(s_step + l.counts);
+
+  for (int i = tid; i < a.parents_in; i += kStepThreads) parent_key[i] = descending_key(v.parent_fitness[i]);
+  sort_offspring(v, 0, a.offspring_in, sorted, static_cast<int>(l.sort_items));
+  merge_ranks(
+      a, sorted, static_cast<int>(l.sort_items), [&](int i) { return parent_key[i]; }, tid, kStepThreads,
+      [&](int r, std::uint32_t k, int e) {
+        key[r] = k;
+        entry[r] = e;
+        fitness[r] = e < a.parents_in ? v.parent_fitness[e] : v.offspring_fitness[e - a.parents_in];
+      });
+  __syncthreads();
+
+  const StepMemory m{key,
+                     entry,
+                     fitness,
+                     reinterpret_cast<std::uint64_t*>(s_step),
+                     reinterpret_cast<std::int32_t*>(s_step + l.counts),
+                     reinterpret_cast<float*>(s_step + l.parent_fitness),
+                     reinterpret_cast<std::int32_t*>(s_step + l.slot_used)};
+  finish_step(c, v, a, sh, m, host_stats);
+}
+
+// Grid-wide inclusive scans for grid_step_kernel: block b scans its tile of [0, n) (tile()),
+// after the tiles' totals (tile_total, then a grid barrier) have given it its offset.
+struct Tile {
+  int begin, end;
+};
+__device__ Tile tile(int n) {
+  const auto b = static_cast<std::int64_t>(blockIdx.x);
+  const auto blocks = static_cast<std::int64_t>(gridDim.x);
+  return {static_cast<int>(n * b / blocks), static_cast<int>(n * (b + 1) / blocks)};
+}
+
+// Writes the sum of value(i) over this block's tile to totals[blockIdx.x].
+template <class T, class Scan, class Value>
+__device__ void tile_total(typename Scan::TempStorage& tmp, int n, Value value, T* totals) {
+  const Tile t = tile(n);
+  const T sum = block_inclusive_scan<T, Scan>(tmp, t.begin, t.end, T{0}, value, [](int, T) {});
+  if (threadIdx.x == 0) totals[blockIdx.x] = sum;
+}
+
+// store(i, inclusive prefix sum of value over [0, n)) for each i of this block's tile; returns
+// the sum over all of [0, n) to every thread.
+template <class T, class Scan, class Value, class Store>
+__device__ T tile_scan(typename Scan::TempStorage& tmp, T& offset, int n, Value value, Store store, const T* totals) {
+  const int b = static_cast<int>(blockIdx.x);
+  const T all = block_inclusive_scan<T, Scan>(
+      tmp, 0, static_cast<int>(gridDim.x), T{0}, [&](int k) { return totals[k]; },
+      [&](int k, T sum) {
+        if (k == b) offset = sum - totals[k];
+      });
+  const Tile t = tile(n);
+  block_inclusive_scan<T, Scan>(tmp, t.begin, t.end, offset, value, store);
+  return all;
+}
+
+// Scratch of grid_step_kernel in global memory: the tiles' totals of its scans.
+struct GridTotals {
+  std::uint64_t* wheel;         // [blocks] the pool's wheel
+  std::uint64_t* parent_wheel;  // [blocks]
+  std::int32_t* counts;         // [blocks] survivors
+  std::int32_t* free_rows;      // [blocks]
+};
+
+// The whole step of a pool too large for fused_step_kernel, with at most
+// kMaxSortedChunks x kGridSortChunk offspring, over a cooperative grid of at most kStepThreads
+// blocks: the first blocks sort a chunk of the offspring each in shared memory
+// (sort_offspring), every phase after that runs on every block, and grid barriers part the
+// phases. The arrays are the view's, in global memory; the results are
+// finish_step's, bit for bit (integer sums and counts do not depend on their order, and the
+// statistics' lane sums run on one warp as there).
+__global__ void __launch_bounds__(kStepThreads)
+    grid_step_kernel(EsConstants c, PopulationView v, ReplaceArgs a, GridTotals totals, GenerationStats* host_stats) {
+  namespace cg = cooperative_groups;
+  const cg::grid_group grid = cg::this_grid();
+  __shared__ StepShared sh;
+  __shared__ std::uint64_t offset64;
+  __shared__ std::int32_t offset32;
+  const int tid = static_cast<int>(threadIdx.x);
+  const int first = static_cast<int>(blockIdx.x) * kStepThreads + tid;  // grid-stride loops
+  const int step = static_cast<int>(gridDim.x) * kStepThreads;
+  const int n = a.parents_in + a.offspring_in;
+  const Champion champion = *v.champion;  // block 0 replaces it at the end
+  auto slot_of = [&](int e) { return e < a.parents_in ? v.parent_slot[e] : v.offspring_slot[e - a.parents_in]; };
+  auto fitness_at = [&](int p) {
+    const int e = v.sorted_entries[p];
+    return e < a.parents_in ? v.parent_fitness[e] : v.offspring_fitness[e - a.parents_in];
+  };
+
+  // rank: blocks sort chunks of the offspring into v.prefix (the wheel's array, not written
+  // until they are merged)
+  const int chunk_first = static_cast<int>(blockIdx.x) * kGridSortChunk;
+  if (chunk_first < a.offspring_in) {
+    auto* sorted = reinterpret_cast<std::uint64_t*>(s_step);
+    const int count = min(kGridSortChunk, a.offspring_in - chunk_first);
+    sort_offspring(v, chunk_first, count, sorted, static_cast<int>(pow2_at_least(count)));
+    for (int t = tid; t < count; t += kStepThreads) v.prefix[chunk_first + t] = sorted[t];
+  }
+  for (int p = first; p < n; p += step) v.counts[p] = p < a.elites ? 1 : 0;
+  for (int r = first; r < c.slots; r += step) v.slot_used[r] = 0;
+  grid.sync();
+  merge_ranks(
+      a, v.prefix, kGridSortChunk, [&](int i) { return descending_key(v.parent_fitness[i]); }, first, step,
+      [&](int r, std::uint32_t k, int e) {
+        v.sorted_keys[r] = k;
+        v.sorted_entries[r] = e;
+      });
+  grid.sync();
+
+  // wheel over the ranked pool, then the roulette draws
+  const int n_finite = block_partition_point(n, [&](int p) { return v.sorted_keys[p] != kNonFiniteKey; });
+  const float f_best = fitness_at(0);
+  const float f_worst = n_finite > 0 ? fitness_at(n_finite - 1) : f_best;
+  const auto weight = [&](int p) -> std::uint64_t {
+    return shaped_weight(c.shaping, fitness_at(p), p, n_finite, f_best, f_worst);
+  };
+  tile_total<std::uint64_t, ScanU64>(sh.scan.u64, n, weight, totals.wheel);
+  grid.sync();
+  const std::uint64_t total = tile_scan<std::uint64_t, ScanU64>(
+      sh.scan.u64, offset64, n, weight, [&](int p, std::uint64_t sum) { v.prefix[p] = sum; }, totals.wheel);
+  grid.sync();
+  for (int d = first; d < c.mu - a.elites; d += step) {
+    atomicAdd(&v.counts[roulette_pick(v.prefix, n, replacement_draw(c, a.generation, d, total))], 1);
+  }
+  grid.sync();
+
+  // survivors in rank order
+  const auto count = [&](int p) { return v.counts[p]; };
+  tile_total<std::int32_t, ScanI32>(sh.scan.i32, n, count, totals.counts);
+  grid.sync();
+  tile_scan<std::int32_t, ScanI32>(
+      sh.scan.i32, offset32, n, count,
+      [&](int p, std::int32_t end) {
+        const int slot = slot_of(v.sorted_entries[p]);
+        const float f = fitness_at(p);
+        for (int seat = end - v.counts[p]; seat < end; ++seat) {
+          v.next_parent_slot[seat] = slot;
+          v.next_parent_fitness[seat] = f;
+        }
+      },
+      totals.counts);
+  grid.sync();
+  const float* parent_fitness = v.next_parent_fitness;
+
+  // the champion (every block knows it; block 0 stores it), the rows held, the parents' weights
+  Champion next_champion = champion;
+  if (n_finite > 0 && improves_champion(champion, f_best)) {
+    next_champion = {slot_of(v.sorted_entries[0]), f_best, static_cast<std::int64_t>(a.generation)};
+  }
+  for (int i = first; i < c.mu; i += step) v.slot_used[v.next_parent_slot[i]] = 1;
+  if (first == 0 && next_champion.slot >= 0) v.slot_used[next_champion.slot] = 1;
+  const int parents_finite = block_partition_point(c.mu, [&](int i) { return is_finite(parent_fitness[i]); });
+  const float p_best = parent_fitness[0];
+  const float p_worst = parents_finite > 0 ? parent_fitness[parents_finite - 1] : p_best;
+  const auto parent_weight = [&](int i) -> std::uint64_t {
+    return shaped_weight(c.shaping, parent_fitness[i], i, parents_finite, p_best, p_worst);
+  };
+  tile_total<std::uint64_t, ScanU64>(sh.scan.u64, c.mu, parent_weight, totals.parent_wheel);
+  grid.sync();
+
+  // rows for the next offspring, and the parents' wheel
+  const auto free_row = [&](int r) { return 1 - v.slot_used[r]; };
+  tile_total<std::int32_t, ScanI32>(sh.scan.i32, c.slots, free_row, totals.free_rows);
+  const std::uint64_t parent_total = tile_scan<std::uint64_t, ScanU64>(
+      sh.scan.u64, offset64, c.mu, parent_weight, [&](int i, std::uint64_t sum) { v.prefix[i] = sum; },
+      totals.parent_wheel);
+  grid.sync();
+  tile_scan<std::int32_t, ScanI32>(
+      sh.scan.i32, offset32, c.slots, free_row,
+      [&](int r, std::int32_t free_through) {
+        if (!v.slot_used[r] && free_through <= c.lambda) v.offspring_slot[free_through - 1] = r;
+      },
+      totals.free_rows);
+  PopulationView next = v;
+  next.parent_slot = v.next_parent_slot;
+  for (int p = first; 2 * p < c.lambda; p += step) {
+    write_pair(c, next, plan_pair(c, a.generation + 1, p, v.prefix, parent_total), p);
+  }
+
+  // champion and statistics (warp 0 of block 0)
+  if (blockIdx.x == 0 && tid < kSumLanes) {
+    if (tid == 0) *v.champion = next_champion;
+    write_stats(a, v, parent_fitness, parents_finite, v.sorted_entries[0], next_champion, host_stats);
+  }
+}
+
+// The step of a larger pool, which key_kernel and CUB's device radix sort have ranked (a stable
+// sort of the same keys: the fused step's order); the roulette wheel lives in dynamic shared
+// memory when it fits (binary searches then cost shared-memory latency, not global).
+__global__ void __launch_bounds__(kStepThreads)
+    step_kernel(EsConstants c, PopulationView v, ReplaceArgs a, bool shared_wheel, GenerationStats* host_stats) {
+  __shared__ StepShared sh;
+  const StepMemory m{v.sorted_keys, v.sorted_entries,
+                     nullptr,       shared_wheel ? reinterpret_cast<std::uint64_t*>(s_step) : v.prefix,
+                     v.counts,      v.next_parent_fitness,
+                     v.slot_used};
+  finish_step(c, v, a, sh, m, host_stats);
+}
+
+// grid_step_kernel's tile totals, at the start of the sort scratch
+GridTotals grid_totals(const ReplaceCudaResources& r) {
+  auto* u64 = static_cast<std::uint64_t*>(r.sort_scratch);
+  auto* i32 = reinterpret_cast<std::int32_t*>(u64 + 2 * kStepThreads);
+  return {u64, u64 + kStepThreads, i32, i32 + kStepThreads};
 }
 
 }  // namespace
@@ -217,22 +562,44 @@ std::uint64_t replace_cuda_scratch_bytes(const EsConstants& c) {
   cub::DeviceRadixSort::SortPairs(nullptr, bytes, static_cast<const std::uint32_t*>(nullptr),
                                   static_cast<std::uint32_t*>(nullptr), static_cast<const std::int32_t*>(nullptr),
                                   static_cast<std::int32_t*>(nullptr), pool);
-  return bytes;
+  const std::size_t grid_bytes = 2 * kStepThreads * (sizeof(std::uint64_t) + sizeof(std::int32_t));
+  return std::max(bytes, grid_bytes);
 }
 
 Status prepare_replace_cuda(const EsConstants& c, ReplaceCudaResources& r) {
   int device = 0;
   int optin = 0;
+  int cooperative = 0;
+  int sms = 0;
   EVO_CUDA_RETURN_IF_ERROR(cudaGetDevice(&device));
   EVO_CUDA_RETURN_IF_ERROR(cudaDeviceGetAttribute(&optin, cudaDevAttrMaxSharedMemoryPerBlockOptin, device));
+  EVO_CUDA_RETURN_IF_ERROR(cudaDeviceGetAttribute(&cooperative, cudaDevAttrCooperativeLaunch, device));
+  EVO_CUDA_RETURN_IF_ERROR(cudaDeviceGetAttribute(&sms, cudaDevAttrMultiProcessorCount, device));
+  const auto limit = static_cast<std::size_t>(optin) - sizeof(StepShared) - 2 * sizeof(std::uint64_t);
+  // the first step ranks mu offspring, the later ones mu + lambda entries: room for either
+  const std::uint32_t fused_bytes =
+      std::max(fused_layout(c, replace_args(c, 0)).bytes, fused_layout(c, replace_args(c, 1)).bytes);
+  r.fused = c.mu + c.lambda <= kFusedMaxPool && fused_bytes <= limit;
+  // generation 0 sorts mu offspring, the later ones lambda
+  const int chunks = (std::max(c.mu, c.lambda) + kGridSortChunk - 1) / kGridSortChunk;
+  r.grid_blocks = 0;
+  if (!r.fused && cooperative && chunks <= kMaxSortedChunks) {
+    int per_sm = 0;
+    EVO_CUDA_RETURN_IF_ERROR(
+        cudaOccupancyMaxActiveBlocksPerMultiprocessor(&per_sm, grid_step_kernel, kStepThreads, kGridSortBytes));
+    // one block per SM at most: more would only add to every grid barrier
+    r.grid_blocks = std::min({sms, sms * per_sm, kStepThreads});
+    if (r.grid_blocks < chunks) r.grid_blocks = 0;
+  }
   const std::size_t wheel_bytes = (static_cast<std::size_t>(c.mu) + c.lambda) * sizeof(std::uint64_t);
-  r.shared_wheel = wheel_bytes + sizeof(StepShared) <= static_cast<std::size_t>(optin);
-  if (r.shared_wheel) {
-    const int bytes = static_cast<int>(wheel_bytes);
+  r.shared_wheel = !r.fused && r.grid_blocks == 0 && wheel_bytes <= limit;
+  // the limit is the kernel's, for every job of the process: always the most, never one job's size
+  if (r.fused) {
     EVO_CUDA_RETURN_IF_ERROR(
-        cudaFuncSetAttribute(step_kernel<true>, cudaFuncAttributeMaxDynamicSharedMemorySize, bytes));
+        cudaFuncSetAttribute(fused_step_kernel, cudaFuncAttributeMaxDynamicSharedMemorySize, static_cast<int>(limit)));
+  } else if (r.shared_wheel) {
     EVO_CUDA_RETURN_IF_ERROR(
-        cudaFuncSetAttribute(step_kernel<false>, cudaFuncAttributeMaxDynamicSharedMemorySize, bytes));
+        cudaFuncSetAttribute(step_kernel, cudaFuncAttributeMaxDynamicSharedMemorySize, static_cast<int>(limit)));
   }
   return Status::ok();
 }
@@ -240,18 +607,30 @@ Status prepare_replace_cuda(const EsConstants& c, ReplaceCudaResources& r) {
 Status replace_cuda(const EsConstants& c, PopulationView& v, const ReplaceArgs& a, const ReplaceCudaResources& r,
                     gpu::Stream stream) {
   const int n = a.parents_in + a.offspring_in;
-  const std::size_t wheel_bytes = r.shared_wheel ? static_cast<std::size_t>(n) * sizeof(std::uint64_t) : 0;
-  if (n <= kFusedSortMaxPool) {
-    step_kernel<true><<<1, kStepThreads, wheel_bytes, stream>>>(c, v, a, r.shared_wheel);
+  if (r.fused) {
+    fused_step_kernel<<<1, kStepThreads, fused_layout(c, a).bytes, stream>>>(c, v, a, r.host_stats);
+    EVO_RETURN_IF_ERROR(gpu::launch_status("fused_step_kernel"));
+  } else if (r.grid_blocks > 0) {
+    GridTotals totals = grid_totals(r);
+    GenerationStats* host_stats = r.host_stats;
+    EsConstants constants = c;
+    PopulationView view = v;
+    ReplaceArgs args = a;
+    void* params[] = {&constants, &view, &args, &totals, &host_stats};
+    EVO_CUDA_RETURN_IF_ERROR(cudaLaunchCooperativeKernel(reinterpret_cast<const void*>(grid_step_kernel),
+                                                         dim3(static_cast<unsigned>(r.grid_blocks)), dim3(kStepThreads),
+                                                         params, kGridSortBytes, stream));
+    EVO_RETURN_IF_ERROR(gpu::launch_status("grid_step_kernel"));
   } else {
     key_kernel<<<(n + kKeyThreads - 1) / kKeyThreads, kKeyThreads, 0, stream>>>(v, a);
     EVO_RETURN_IF_ERROR(gpu::launch_status("key_kernel"));
     std::size_t bytes = r.sort_scratch_bytes;
     EVO_CUDA_RETURN_IF_ERROR(cub::DeviceRadixSort::SortPairs(r.sort_scratch, bytes, v.keys, v.sorted_keys, v.entries,
                                                              v.sorted_entries, n, 0, 32, stream));
-    step_kernel<false><<<1, kStepThreads, wheel_bytes, stream>>>(c, v, a, r.shared_wheel);
+    const std::size_t wheel_bytes = r.shared_wheel ? static_cast<std::size_t>(n) * sizeof(std::uint64_t) : 0;
+    step_kernel<<<1, kStepThreads, wheel_bytes, stream>>>(c, v, a, r.shared_wheel, r.host_stats);
+    EVO_RETURN_IF_ERROR(gpu::launch_status("step_kernel"));
   }
-  EVO_RETURN_IF_ERROR(gpu::launch_status("step_kernel"));
   std::swap(v.parent_slot, v.next_parent_slot);
   std::swap(v.parent_fitness, v.next_parent_fitness);
   return Status::ok();

@@ -42,7 +42,12 @@ void replace_ref(const EsConstants& c, PopulationView& v, const ReplaceArgs& a);
 struct ReplaceCudaResources {
   void* sort_scratch = nullptr;  // CUB radix-sort temporary storage
   std::uint64_t sort_scratch_bytes = 0;
-  bool shared_wheel = false;  // the roulette wheel fits in the block's shared memory
+  bool fused = false;         // the whole step runs in one block's shared memory
+  int grid_blocks = 0;        // otherwise, when > 0: the step runs on a cooperative grid of this many blocks
+  bool shared_wheel = false;  // otherwise: the roulette wheel fits in the step block's shared memory
+  // device address of mapped pinned host memory that receives a copy of each step's statistics
+  // (so that the host reads them after a synchronisation, with no copy queued), or null
+  GenerationStats* host_stats = nullptr;
 };
 
 // Bytes of sort scratch a job needs (allocate them, then call prepare_replace_cuda).

@@ -9,6 +9,7 @@
 #include <iterator>
 #include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "es/engine.hpp"
@@ -270,6 +271,11 @@ TEST(Checkpoint, RestoreRefusesAnotherJobsSnapshotNamingTheField) {
   Snapshot cut = s;
   cut.plan_cut[1] = 8;
   EXPECT_EQ(restore_refusal(spec, cut), "snapshot: plan_cut[1] = 8 is not in [1, L = 7]");
+  Snapshot unranked = s;
+  ASSERT_LT(s.parent_fitness[1], s.parent_fitness[0]);  // the case's best two parents differ
+  std::swap(unranked.parent_fitness[0], unranked.parent_fitness[1]);
+  EXPECT_NE(restore_refusal(spec, unranked).find("parent_fitness[1] = "), std::string::npos);
+  EXPECT_NE(restore_refusal(spec, unranked).find("parents are stored best first"), std::string::npos);
   Snapshot late = s;
   late.generation = 2;
   EXPECT_EQ(restore_refusal(spec, late), "snapshot: stats.generation = 1 is not the snapshot's generation = 2");

@@ -60,8 +60,28 @@ std::vector<Case> cases() {
   }
   v.push_back({"sphere_65537", make("sphere", 65537, 5, 6)});
   {
+    // past the shared-memory pool: the cooperative grid's step
     Case c{"large_pool_rank", make("ackley", 9, 3000, 3001)};
     c.spec.es.shaping = Shaping::kRank;
+    v.push_back(c);
+  }
+  {
+    // the grid's step with more parents than offspring, all ties
+    Case c{"grid_pool_ties", make("sphere", 5, 3000, 100)};
+    c.spec.es.mutation_rate = 0.0f;
+    c.spec.es.crossover_rate = 0.0f;
+    v.push_back(c);
+  }
+  // the most offspring the grid sorts (8 chunks), and fewer parents than its blocks
+  v.push_back({"grid_most_chunks", make("rastrigin", 3, 5, 16384)});
+  // past what the grid sorts: CUB's device sort, then one block
+  v.push_back({"device_sorted_pool", make("rastrigin", 3, 5, 16400)});
+  {
+    // the largest pool ranked in shared memory (the first ranking sorts 1500 offspring, the later
+    // ones 548); copies of parents only, so fitness ties across parents and offspring everywhere
+    Case c{"fused_pool_edge_ties", make("sphere", 5, 1500, 548)};
+    c.spec.es.mutation_rate = 0.0f;
+    c.spec.es.crossover_rate = 0.0f;
     v.push_back(c);
   }
   {
