@@ -184,24 +184,30 @@ struct PoolRun {
   double mean_steps() const { return stats.episodes ? static_cast<double>(stats.steps) / stats.episodes : 0.0; }
 };
 
-// Times `repeats` calls of evaluate(fitness, stats), which fills both, into r: every wall time,
-// their median, the first call's fitness and stats, and whether every call gave its bits and steps.
+// Times one call of evaluate(fitness, stats), which fills both, into r: its wall time joins the
+// others and their median; the first call's fitness and stats are kept, and whether every call
+// gave their bits and steps. Returns the call's wall time.
+template <class Evaluate>
+double time_once(int count, PoolRun& r, Evaluate evaluate) {
+  std::vector<float> fitness(static_cast<std::size_t>(count), 0.0f);
+  EpisodeStats stats;
+  const auto t0 = Clock::now();
+  evaluate(fitness.data(), &stats);
+  const double wall = seconds_since(t0);
+  if (r.walls.empty()) {
+    r.fitness = fitness;
+    r.stats = stats;
+  } else if (!same_bits(fitness.data(), r.fitness.data(), fitness.size()) || stats.steps != r.stats.steps) {
+    r.repeats_identical = false;
+  }
+  r.walls.push_back(wall);
+  r.wall_s = median(r.walls);
+  return wall;
+}
+
 template <class Evaluate>
 void time_repeats(int repeats, int count, PoolRun& r, Evaluate evaluate) {
-  std::vector<float> fitness(static_cast<std::size_t>(count), 0.0f);
-  for (int k = 0; k < repeats; ++k) {
-    EpisodeStats stats;
-    const auto t0 = Clock::now();
-    evaluate(fitness.data(), &stats);
-    r.walls.push_back(seconds_since(t0));
-    if (k == 0) {
-      r.fitness = fitness;
-      r.stats = stats;
-    } else if (!same_bits(fitness.data(), r.fitness.data(), fitness.size()) || stats.steps != r.stats.steps) {
-      r.repeats_identical = false;
-    }
-  }
-  r.wall_s = median(r.walls);
+  for (int k = 0; k < repeats; ++k) time_once(count, r, evaluate);
 }
 
 // `repeats` evaluate() calls of the same batch on one pool (built before the clock starts).
@@ -338,21 +344,29 @@ OwnRun own_run(const RobotModel& model, const PhysicsParams& params, int threads
   return run;
 }
 
-// own_run `repeats` times; the median wall time, repeats_identical when every repeat matched the first.
+// Adds a repeat to `into` (empty: it becomes the first): its wall time joins the others and their
+// median; repeats_identical stays true while every repeat matches the first.
+void add_own_run(OwnRun& into, const OwnRun& again) {
+  if (into.walls.empty()) {
+    into = again;
+  } else {
+    const std::vector<float> f = again.fitness();
+    const std::vector<float> f0 = into.fitness();
+    if (!same_bits(f.data(), f0.data(), f.size()) || again.steps != into.steps) into.repeats_identical = false;
+  }
+  into.walls.push_back(again.wall_s);
+  into.wall_s = median(into.walls);
+}
+
+// own_run `repeats` times (only the first records).
 OwnRun own_runs(int repeats, const RobotModel& model, const PhysicsParams& params, int threads, const Genomes& g,
                 int count, const WalkParams& walk, std::vector<std::vector<float>>* record,
                 const std::vector<std::vector<float>>* replay) {
-  OwnRun first = own_run(model, params, threads, g, count, walk, record, replay);
-  first.walls.push_back(first.wall_s);
-  const std::vector<float> f0 = first.fitness();
-  for (int k = 1; k < repeats; ++k) {
-    const OwnRun again = own_run(model, params, threads, g, count, walk, nullptr, replay);
-    first.walls.push_back(again.wall_s);
-    const std::vector<float> f = again.fitness();
-    if (!same_bits(f.data(), f0.data(), f.size()) || again.steps != first.steps) first.repeats_identical = false;
+  OwnRun runs;
+  for (int k = 0; k < repeats; ++k) {
+    add_own_run(runs, own_run(model, params, threads, g, count, walk, k == 0 ? record : nullptr, replay));
   }
-  first.wall_s = median(first.walls);
-  return first;
+  return runs;
 }
 
 // One Elman step's time on this thread, us per call (a fixed sensor vector, random genome).
@@ -374,20 +388,32 @@ double elman_us(const Genomes& g, int sensors, int calls) {
 
 // ---- the GPU controller loop --------------------------------------------------------------
 
-// `repeats` timed evaluations of one batch on a lockstep pool, after an untimed one that builds
-// the worlds.
-PoolRun lockstep_runs(evo::sim::LockstepPool& pool, evo::control::ShardController& controllers,
-                      const evo::tasks::GenomeBatch& batch, const WalkParams& walk, int repeats) {
-  PoolRun r;
-  r.threads = pool.threads();
-  r.episodes = batch.count;
-  std::vector<float> fitness(static_cast<std::size_t>(batch.count), 0.0f);
-  check(pool.evaluate(controllers, batch, walk, fitness.data(), nullptr), "lockstep evaluate");
-  time_repeats(repeats, batch.count, r, [&](float* f, EpisodeStats* stats) {
-    check(pool.evaluate(controllers, batch, walk, f, stats), "lockstep evaluate");
-  });
-  return r;
-}
+// One batch on a lockstep pool with one set of controllers, timed an evaluation at a time into
+// `runs`, after an untimed one that builds the worlds.
+class LockstepRuns {
+ public:
+  LockstepRuns(evo::sim::LockstepPool& pool, evo::control::ShardController& controllers,
+               const evo::tasks::GenomeBatch& batch, const WalkParams& walk)
+      : pool_(pool), controllers_(controllers), batch_(batch), walk_(walk) {
+    runs.threads = pool.threads();
+    runs.episodes = batch.count;
+    std::vector<float> fitness(static_cast<std::size_t>(batch.count), 0.0f);
+    check(pool.evaluate(controllers, batch, walk, fitness.data(), nullptr), "lockstep evaluate");
+  }
+  // One timed evaluation; returns its wall time.
+  double time_one() {
+    return time_once(batch_.count, runs, [&](float* f, EpisodeStats* stats) {
+      check(pool_.evaluate(controllers_, batch_, walk_, f, stats), "lockstep evaluate");
+    });
+  }
+  PoolRun runs;
+
+ private:
+  evo::sim::LockstepPool& pool_;
+  evo::control::ShardController& controllers_;
+  evo::tasks::GenomeBatch batch_;
+  WalkParams walk_;
+};
 
 // Controllers that replay recorded actions (robot r's control step k: actions[r][k]), so that
 // the lockstep pool runs the physics only: its barriers and one world per slot, no Elman step.
@@ -440,37 +466,53 @@ class ReplayControllers final : public evo::control::ShardController {
   const std::int32_t* rows_ = nullptr;
 };
 
-// The GPU controllers over the genomes (uploaded to the device once), or why they cannot run.
-std::optional<PoolRun> gpu_loop_runs([[maybe_unused]] evo::sim::LockstepPool& pool, const Genomes& g,
-                                     [[maybe_unused]] int count, int slots, int shards,
-                                     [[maybe_unused]] const WalkParams& walk, [[maybe_unused]] int repeats,
-                                     std::string& why_not) {
-  auto controllers = evo::control::make_cuda_shard_controller(g.shape, slots, shards);
-  if (!controllers) {
-    why_not = controllers.status().message();
-    return std::nullopt;
-  }
-#ifdef EVO_HAVE_CUDA
-  float* d_genes = nullptr;
-  std::int32_t* d_rows = nullptr;
-  const std::size_t gene_bytes = g.genes.size() * sizeof(float);
-  const std::size_t row_bytes = static_cast<std::size_t>(count) * sizeof(std::int32_t);
-  if (cudaMalloc(&d_genes, gene_bytes) != cudaSuccess || cudaMalloc(&d_rows, row_bytes) != cudaSuccess ||
-      cudaMemcpy(d_genes, g.genes.data(), gene_bytes, cudaMemcpyHostToDevice) != cudaSuccess ||
-      cudaMemcpy(d_rows, g.rows.data(), row_bytes, cudaMemcpyHostToDevice) != cudaSuccess) {
-    fail("uploading the genomes to the device failed");
-  }
-  const evo::tasks::GenomeBatch batch{d_genes, static_cast<int>(g.stride), static_cast<int>(g.shape.genome_length()),
-                                      d_rows, count};
-  PoolRun r = lockstep_runs(pool, **controllers, batch, walk, repeats);
-  cudaFree(d_genes);
-  cudaFree(d_rows);
-  return r;
+// The GPU controllers and the genomes on the device (uploaded once), for lockstep evaluations.
+class GpuLoop {
+ public:
+  // Null, with why_not set, where the GPU controllers cannot run.
+  static std::unique_ptr<GpuLoop> create([[maybe_unused]] const Genomes& g, [[maybe_unused]] int count,
+                                         [[maybe_unused]] int slots, [[maybe_unused]] int shards,
+                                         std::string& why_not) {
+#ifndef EVO_HAVE_CUDA
+    why_not = "this build has no CUDA";
+    return nullptr;
 #else
-  why_not = "this build has no CUDA";
-  return std::nullopt;
+    auto controllers = evo::control::make_cuda_shard_controller(g.shape, slots, shards);
+    if (!controllers) {
+      why_not = controllers.status().message();
+      return nullptr;
+    }
+    auto loop = std::unique_ptr<GpuLoop>(new GpuLoop(std::move(*controllers)));
+    const std::size_t gene_bytes = g.genes.size() * sizeof(float);
+    const std::size_t row_bytes = static_cast<std::size_t>(count) * sizeof(std::int32_t);
+    if (cudaMalloc(&loop->genes_, gene_bytes) != cudaSuccess || cudaMalloc(&loop->rows_, row_bytes) != cudaSuccess ||
+        cudaMemcpy(loop->genes_, g.genes.data(), gene_bytes, cudaMemcpyHostToDevice) != cudaSuccess ||
+        cudaMemcpy(loop->rows_, g.rows.data(), row_bytes, cudaMemcpyHostToDevice) != cudaSuccess) {
+      fail("uploading the genomes to the device failed");
+    }
+    loop->batch_ = {loop->genes_, static_cast<int>(g.stride), static_cast<int>(g.shape.genome_length()), loop->rows_,
+                    count};
+    return loop;
 #endif
-}
+  }
+  ~GpuLoop() {
+#ifdef EVO_HAVE_CUDA
+    cudaFree(genes_);
+    cudaFree(rows_);
+#endif
+  }
+  GpuLoop(const GpuLoop&) = delete;
+  GpuLoop& operator=(const GpuLoop&) = delete;
+  evo::control::ShardController& controllers() { return *controllers_; }
+  const evo::tasks::GenomeBatch& batch() const { return batch_; }
+
+ private:
+  explicit GpuLoop(std::unique_ptr<evo::control::ShardController> c) : controllers_(std::move(c)) {}
+  std::unique_ptr<evo::control::ShardController> controllers_;
+  float* genes_ = nullptr;
+  std::int32_t* rows_ = nullptr;
+  evo::tasks::GenomeBatch batch_{};
+};
 
 // ---- zero-action stance -------------------------------------------------------------------
 
@@ -873,9 +915,7 @@ int main(int argc, char** argv) {
       const Genomes g = random_genomes(net, loop_population, weight_scale, seed);
       std::vector<std::vector<float>> actions;
       const OwnRun cpu = own_runs(repeats, model, defaults, most, g, loop_population, walk, &actions, nullptr);
-      const OwnRun phys = own_runs(repeats, model, defaults, most, g, loop_population, walk, nullptr, &actions);
       const std::vector<float> f_cpu = cpu.fitness();
-      const auto of_phys = [&](double wall) { return wall > 0.0 ? phys.wall_s / wall : 0.0; };
       const auto timing = [](double wall, const std::vector<double>& walls, double rate) {
         return json{{"wall_s", wall}, {"walls_s", walls}, {"steps_per_s", rate}};
       };
@@ -883,40 +923,56 @@ int main(int argc, char** argv) {
         for (int per_worker : slot_counts) {
           const int slots = per_worker * most;
           std::string why_not;
-          const std::optional<PoolRun> gpu =
-              gpu_loop_runs(**pool, g, loop_population, slots, shards, walk, repeats, why_not);
-          if (!gpu) std::printf("%6d gpu loop skipped: %s\n", h, why_not.c_str());
+          const std::unique_ptr<GpuLoop> gpu_loop = GpuLoop::create(g, loop_population, slots, shards, why_not);
+          if (!gpu_loop) std::printf("%6d gpu loop skipped: %s\n", h, why_not.c_str());
+          std::optional<LockstepRuns> gpu;
+          if (gpu_loop) gpu.emplace(**pool, gpu_loop->controllers(), gpu_loop->batch(), walk);
           ReplayControllers replayers(net, slots, shards, actions);
           const evo::tasks::GenomeBatch host_batch{g.genes.data(), static_cast<int>(g.stride),
                                                    static_cast<int>(net.genome_length()), g.rows.data(),
                                                    loop_population};
-          const PoolRun replay = lockstep_runs(**pool, replayers, host_batch, walk, repeats);
-          const bool gpu_same = !gpu || (same_bits(gpu->fitness.data(), f_cpu.data(), f_cpu.size()) &&
-                                         gpu->stats.steps == cpu.steps && gpu->repeats_identical);
-          const bool same = gpu_same && same_bits(replay.fitness.data(), f_cpu.data(), f_cpu.size()) &&
-                            replay.stats.steps == cpu.steps && phys.steps == cpu.steps;
+          LockstepRuns replay(**pool, replayers, host_batch, walk);
+          // rounds of physics only, GPU loop and replay loop, one run each, so that the machine's
+          // drift between rounds cancels in each round's ratios (their medians are reported)
+          OwnRun phys;
+          std::vector<double> gpu_of_phys, replay_of_phys;
+          for (int k = 0; k < repeats; ++k) {
+            const OwnRun p = own_run(model, defaults, most, g, loop_population, walk, nullptr, &actions);
+            add_own_run(phys, p);
+            if (gpu) gpu_of_phys.push_back(p.wall_s / gpu->time_one());
+            replay_of_phys.push_back(p.wall_s / replay.time_one());
+          }
+          const PoolRun& replay_runs = replay.runs;
+          const bool gpu_same = !gpu || (same_bits(gpu->runs.fitness.data(), f_cpu.data(), f_cpu.size()) &&
+                                         gpu->runs.stats.steps == cpu.steps && gpu->runs.repeats_identical);
+          const bool same = gpu_same && same_bits(replay_runs.fitness.data(), f_cpu.data(), f_cpu.size()) &&
+                            replay_runs.stats.steps == cpu.steps && replay_runs.repeats_identical &&
+                            phys.steps == cpu.steps && phys.repeats_identical;
           all_ok = all_ok && same;
+          const double cpu_of_phys = phys.wall_s / cpu.wall_s;
           std::printf("%6d %6d %5d %9.0f | %12.0f %12.0f %12.0f %12.0f | %7.1f%% %7.1f%% %7.1f%%  same bits %s\n", h,
                       shards, per_worker, static_cast<double>(cpu.steps) / loop_population,
-                      gpu ? gpu->steps_per_s() : 0.0, replay.steps_per_s(), cpu.steps_per_s(), phys.steps_per_s(),
-                      gpu ? 100.0 * of_phys(gpu->wall_s) : 0.0, 100.0 * of_phys(replay.wall_s),
-                      100.0 * of_phys(cpu.wall_s), same ? "yes" : "NO");
+                      gpu ? gpu->runs.steps_per_s() : 0.0, replay_runs.steps_per_s(), cpu.steps_per_s(),
+                      phys.steps_per_s(), gpu ? 100.0 * median(gpu_of_phys) : 0.0, 100.0 * median(replay_of_phys),
+                      100.0 * cpu_of_phys, same ? "yes" : "NO");
           json row = {{"hidden", h},
                       {"episodes", loop_population},
                       {"threads", most},
                       {"shards", shards},
                       {"slots_per_worker", per_worker},
                       {"steps", cpu.steps},
-                      {"replay_loop", timing(replay.wall_s, replay.walls, replay.steps_per_s())},
+                      {"replay_loop", timing(replay_runs.wall_s, replay_runs.walls, replay_runs.steps_per_s())},
                       {"cpu_controllers", timing(cpu.wall_s, cpu.walls, cpu.steps_per_s())},
                       {"physics_only", timing(phys.wall_s, phys.walls, phys.steps_per_s())},
-                      {"replay_loop_of_physics_only", of_phys(replay.wall_s)},
-                      {"cpu_controllers_of_physics_only", of_phys(cpu.wall_s)},
+                      {"replay_loop_of_physics_only", median(replay_of_phys)},
+                      {"replay_loop_of_physics_only_by_round", replay_of_phys},
+                      {"cpu_controllers_of_physics_only", cpu_of_phys},
                       {"same_bits", same}};
           if (gpu) {
-            row["gpu_loop"] = timing(gpu->wall_s, gpu->walls, gpu->steps_per_s());
-            row["gpu_loop_of_physics_only"] = of_phys(gpu->wall_s);
-            row["gpu_controller_seconds"] = gpu->stats.controller_seconds;
+            row["gpu_loop"] = timing(gpu->runs.wall_s, gpu->runs.walls, gpu->runs.steps_per_s());
+            row["gpu_loop_of_physics_only"] = median(gpu_of_phys);
+            row["gpu_loop_of_physics_only_by_round"] = gpu_of_phys;
+            row["gpu_controller_seconds"] = gpu->runs.stats.controller_seconds;
           } else {
             row["gpu_loop_skipped"] = why_not;
           }
@@ -928,8 +984,9 @@ int main(int argc, char** argv) {
         "robot-steps/s. slots = controller slots per worker; gpu loop = LockstepPool + the CUDA shard "
         "controllers; replay loop = the same pool replaying the recorded actions (its atomics and one world per "
         "slot, no Elman step); cpu ctrl = the Elman step inside the workers (3.'s own loop, one world per thread); "
-        "physics = its recorded actions replayed there; x/ph = physics-only time / x's time; same bits: gpu and "
-        "replay fitness = cpu fitness\n");
+        "physics = its recorded actions replayed there; x/ph = physics-only time / x's time (gpu and replay: the "
+        "median over rounds that run the physics only, the gpu loop and the replay loop once each, so that the "
+        "machine's drift cancels); same bits: gpu and replay fitness = cpu fitness\n");
     out["gpu_loop"] = {{"threads", most}, {"population", loop_population}, {"rows", rows}};
   }
 
