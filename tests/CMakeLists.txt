@@ -22,6 +22,7 @@ evo_add_test(kernels_test
   kernels/convergence_test.cpp
   kernels/elman_test.cpp
   kernels/engine_test.cpp
+  kernels/merge_rank_test.cpp
   kernels/operators_test.cpp)
 evo_add_test(server_test server/evo_run_test.cpp)
 target_compile_definitions(server_test PRIVATE EVO_RUN_PATH="$<TARGET_FILE:evo-run>" EVOCTL_PATH="$<TARGET_FILE:evoctl>")

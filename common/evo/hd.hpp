@@ -14,6 +14,13 @@
 #define EVO_HD_COLD inline
 #endif
 
+// unrolls the loop that follows in device code (g++ ignores it)
+#if defined(__CUDA_ARCH__)
+#define EVO_UNROLL _Pragma("unroll")
+#else
+#define EVO_UNROLL
+#endif
+
 namespace evo {
 
 // the bits of a float, without undefined behaviour, on host and device.

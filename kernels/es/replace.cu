@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <utility>
 
+#include "es/merge_rank.hpp"
 #include "es/replace.hpp"
 #include "es/select.hpp"
 #include "es/stats.hpp"
@@ -230,33 +231,13 @@ __host__ __device__ inline FusedLayout fused_layout(const EsConstants& c, const 
   return l;
 }
 
-// How many of n ascending values get(0), get(1), ... are below x (kStrict: at or below x).
-template <bool kStrict, class T, class Get>
-__device__ int count_below(int n, Get get, T x) {
-  int lo = 0;
-  while (n > 0) {
-    const int half = n / 2;
-    const T v = get(lo + half);
-    if (kStrict ? v <= x : v < x) {
-      lo += half + 1;
-      n -= half + 1;
-    } else {
-      n = half;
-    }
-  }
-  return lo;
-}
-
-// Offspring [first, first + count) by key, each key with its offspring index below it, sorted
-// ascending into `sorted` [width, a power of two >= count] by a bitonic sort, the padding last.
-// Keys and indices together are distinct, so this is the order of a stable sort of the keys.
+// The sort values (merge_rank.hpp) of offspring [first, first + count), sorted ascending into
+// `sorted` [width, a power of two >= count] by a bitonic sort, the padding last.
 __device__ void sort_offspring(const PopulationView& v, int first, int count, std::uint64_t* sorted, int width) {
   const int tid = static_cast<int>(threadIdx.x);
   for (int t = tid; t < width; t += kStepThreads) {
     const int j = first + t;
-    sorted[t] =
-        t < count ? static_cast<std::uint64_t>(descending_key(v.offspring_fitness[j])) << 32 | static_cast<unsigned>(j)
-                  : ~std::uint64_t{0};
+    sorted[t] = t < count ? offspring_sort_value(descending_key(v.offspring_fitness[j]), j) : ~std::uint64_t{0};
   }
   __syncthreads();
   for (int size = 2; size <= width; size *= 2) {
@@ -272,64 +253,6 @@ __device__ void sort_offspring(const PopulationView& v, int first, int count, st
         }
       }
       __syncthreads();
-    }
-  }
-}
-
-// The most chunks of sorted offspring that merge_ranks searches.
-constexpr int kMaxSortedChunks = 8;
-
-// How many of the `count` sorted offspring values, in chunks of `chunk` each sorted on its
-// own, are below x: the chunks' binary searches run in lockstep, so that their loads overlap.
-__device__ int count_below_chunks(const std::uint64_t* sorted, int count, int chunk, std::uint64_t x) {
-  int lo[kMaxSortedChunks];
-  int len[kMaxSortedChunks];
-#pragma unroll
-  for (int k = 0; k < kMaxSortedChunks; ++k) {
-    lo[k] = k * chunk;
-    len[k] = max(0, min(chunk, count - k * chunk));
-  }
-  int searching = 1;
-  while (searching) {
-    searching = 0;
-#pragma unroll
-    for (int k = 0; k < kMaxSortedChunks; ++k) {
-      if (len[k] == 0) continue;
-      const int half = len[k] / 2;
-      if (sorted[lo[k] + half] < x) {
-        lo[k] += half + 1;
-        len[k] -= half + 1;
-      } else {
-        len[k] = half;
-      }
-      searching |= len[k];
-    }
-  }
-  int below = 0;
-#pragma unroll
-  for (int k = 0; k < kMaxSortedChunks; ++k) below += max(0, min(lo[k] - k * chunk, count - k * chunk));
-  return below;
-}
-
-// Ranking by merge: the parents are best first already (the step writes them in rank order),
-// so an entry's rank in a stable sort of the pool is its place among its own kind plus how many
-// of the other kind rank before it (on a tie the parents, which come first in the pool).
-// `sorted` holds the offspring's sort_offspring values in chunks of `chunk` (at most
-// kMaxSortedChunks); rank(r, key, entry) receives each entry's rank.
-template <class ParentKey, class Rank>
-__device__ void merge_ranks(const ReplaceArgs& a, const std::uint64_t* sorted, int chunk, ParentKey parent_key,
-                            int first, int step, Rank rank) {
-  const int n = a.parents_in + a.offspring_in;
-  for (int e = first; e < n; e += step) {
-    if (e < a.parents_in) {
-      const std::uint32_t k = parent_key(e);
-      rank(e + count_below_chunks(sorted, a.offspring_in, chunk, static_cast<std::uint64_t>(k) << 32), k, e);
-    } else {
-      const std::uint64_t x = sorted[e - a.parents_in];
-      const auto k = static_cast<std::uint32_t>(x >> 32);
-      const int j = static_cast<int>(x & 0xFFFFFFFFu);
-      rank(count_below_chunks(sorted, a.offspring_in, chunk, x) + count_below<true>(a.parents_in, parent_key, k), k,
-           a.parents_in + j);
     }
   }
 }

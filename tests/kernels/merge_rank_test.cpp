@@ -1,0 +1,111 @@
+// The CUDA step's ranking by merge (merge_rank.hpp) against a stable sort of the whole pool,
+// which the CPU reference runs: the same order for any parents (best first), offspring, chunking
+// and striding, ties and non-finite fitness included.
+#include "es/merge_rank.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <limits>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "es/select.hpp"
+
+namespace evo::es {
+namespace {
+
+// A fitness from a small set, so that ties are common, with the awkward values among them.
+float awkward_fitness(std::mt19937& rng) {
+  const float values[] = {-1.0f,
+                          0.0f,
+                          -0.0f,
+                          1.0f,
+                          2.5f,
+                          1e-40f,
+                          -1e-40f,
+                          std::numeric_limits<float>::quiet_NaN(),
+                          std::numeric_limits<float>::infinity(),
+                          -std::numeric_limits<float>::infinity()};
+  std::uniform_int_distribution<int> pick(0, 12);
+  const int k = pick(rng);
+  if (k < 10) return values[k];
+  return std::uniform_real_distribution<float>(-3.0f, 3.0f)(rng);
+}
+
+struct Ranked {
+  std::vector<std::uint32_t> key;
+  std::vector<int> entry;
+};
+
+// The pool's order by a stable sort of the keys (parents first in the pool).
+Ranked stable_sorted(const std::vector<float>& parents, const std::vector<float>& offspring) {
+  std::vector<float> pool = parents;
+  pool.insert(pool.end(), offspring.begin(), offspring.end());
+  Ranked r;
+  r.entry.resize(pool.size());
+  for (std::size_t e = 0; e < pool.size(); ++e) r.entry[e] = static_cast<int>(e);
+  std::stable_sort(r.entry.begin(), r.entry.end(),
+                   [&](int x, int y) { return descending_key(pool[x]) < descending_key(pool[y]); });
+  for (int e : r.entry) r.key.push_back(descending_key(pool[static_cast<std::size_t>(e)]));
+  return r;
+}
+
+// The same pool ranked by merge_ranks over offspring sorted in chunks of `chunk`, in `step`
+// interleaved passes (as the grid's blocks stride over the pool).
+Ranked merged(const std::vector<float>& parents, const std::vector<float>& offspring, int chunk, int step) {
+  const int P = static_cast<int>(parents.size());
+  const int Q = static_cast<int>(offspring.size());
+  std::vector<std::uint64_t> sorted(offspring.size());
+  for (int j = 0; j < Q; ++j)
+    sorted[static_cast<std::size_t>(j)] = offspring_sort_value(descending_key(offspring[j]), j);
+  for (int first = 0; first < Q; first += chunk) {
+    std::sort(sorted.begin() + first, sorted.begin() + std::min(first + chunk, Q));
+  }
+  const ReplaceArgs a{P, Q, 0, 1};
+  Ranked r;
+  r.key.assign(static_cast<std::size_t>(P + Q), 0);
+  r.entry.assign(static_cast<std::size_t>(P + Q), -1);
+  const auto parent_key = [&](int i) { return descending_key(parents[static_cast<std::size_t>(i)]); };
+  for (int first = 0; first < step; ++first) {
+    merge_ranks(a, sorted.data(), chunk, parent_key, first, step, [&](int rank, std::uint32_t k, int e) {
+      EXPECT_EQ(r.entry[static_cast<std::size_t>(rank)], -1) << "rank " << rank << " given twice";
+      r.key[static_cast<std::size_t>(rank)] = k;
+      r.entry[static_cast<std::size_t>(rank)] = e;
+    });
+  }
+  return r;
+}
+
+TEST(MergeRank, GivesTheStableSortOfThePoolForAnyChunkingAndStriding) {
+  std::mt19937 rng(20261213);
+  for (int trial = 0; trial < 400; ++trial) {
+    const int P = std::uniform_int_distribution<int>(0, 40)(rng);
+    const int Q = std::uniform_int_distribution<int>(1, 300)(rng);
+    std::vector<float> parents(static_cast<std::size_t>(P));
+    std::vector<float> offspring(static_cast<std::size_t>(Q));
+    for (float& f : parents) f = awkward_fitness(rng);
+    for (float& f : offspring) f = awkward_fitness(rng);
+    // the parents come best first, as every step leaves them
+    std::stable_sort(parents.begin(), parents.end(),
+                     [](float x, float y) { return descending_key(x) < descending_key(y); });
+    const Ranked want = stable_sorted(parents, offspring);
+    const int one_chunk = Q;
+    const int most_chunks = (Q + kMaxSortedChunks - 1) / kMaxSortedChunks;  // kMaxSortedChunks chunks
+    for (int chunk : {one_chunk, most_chunks, std::max(1, Q / 3)}) {
+      for (int step : {1, 7}) {
+        const Ranked got = merged(parents, offspring, chunk, step);
+        const std::string where = "trial " + std::to_string(trial) + ": " + std::to_string(P) + " parents, " +
+                                  std::to_string(Q) + " offspring, chunk " + std::to_string(chunk) + ", step " +
+                                  std::to_string(step);
+        ASSERT_EQ(got.entry, want.entry) << where;
+        ASSERT_EQ(got.key, want.key) << where;
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace evo::es
