@@ -44,8 +44,7 @@ struct StepShared {
 __global__ void __launch_bounds__(kKeyThreads) key_kernel(PopulationView v, ReplaceArgs a) {
   const int e = static_cast<int>(blockIdx.x * blockDim.x + threadIdx.x);
   if (e >= a.parents_in + a.offspring_in) return;
-  const float f = e < a.parents_in ? v.parent_fitness[e] : v.offspring_fitness[e - a.parents_in];
-  v.keys[e] = descending_key(f);
+  v.keys[e] = descending_key(pool_fitness(v, a, e));
   v.entries[e] = e;
 }
 
@@ -105,6 +104,16 @@ struct StepMemory {
   std::int32_t* slot_used;    // [slots]
 };
 
+// New parents [end - count, end) are copies of one ranked entry: its row and fitness (the fitness
+// also into `copy`, a second array of the new parents' fitness, unless it is null).
+__device__ void seat_survivors(const PopulationView& v, int end, int count, std::int32_t slot, float f, float* copy) {
+  for (int seat = end - count; seat < end; ++seat) {
+    v.next_parent_slot[seat] = slot;
+    v.next_parent_fitness[seat] = f;
+    if (copy != nullptr) copy[seat] = f;
+  }
+}
+
 // The new parents' statistics, their sums in lane_sum order, run by warp 0 (lane 0 stores them,
 // in v.stats and host_stats when that is not null).
 __device__ void write_stats(const ReplaceArgs& a, const PopulationView& v, const float* parent_fitness,
@@ -127,12 +136,8 @@ __device__ void finish_step(const EsConstants& c, const PopulationView& v, const
                             const StepMemory& m, GenerationStats* host_stats) {
   const int tid = static_cast<int>(threadIdx.x);
   const int n = a.parents_in + a.offspring_in;
-  auto slot_of = [&](int e) { return e < a.parents_in ? v.parent_slot[e] : v.offspring_slot[e - a.parents_in]; };
-  auto fitness_at = [&](int p) {
-    if (m.fitness != nullptr) return m.fitness[p];
-    const int e = m.entry[p];
-    return e < a.parents_in ? v.parent_fitness[e] : v.offspring_fitness[e - a.parents_in];
-  };
+  auto slot_of = [&](int e) { return pool_slot(v, a, e); };
+  auto fitness_at = [&](int p) { return m.fitness != nullptr ? m.fitness[p] : pool_fitness(v, a, m.entry[p]); };
 
   // wheel over the ranked pool
   const int n_finite = block_partition_point(n, [&](int p) { return m.key[p] != kNonFiniteKey; });
@@ -155,13 +160,8 @@ __device__ void finish_step(const EsConstants& c, const PopulationView& v, const
   block_inclusive_scan<std::int32_t, ScanI32>(
       sh.scan.i32, 0, n, std::int32_t{0}, [&](int p) { return m.counts[p]; },
       [&](int p, std::int32_t end) {
-        const int slot = slot_of(m.entry[p]);
-        const float f = fitness_at(p);
-        for (int seat = end - m.counts[p]; seat < end; ++seat) {
-          v.next_parent_slot[seat] = slot;
-          v.next_parent_fitness[seat] = f;
-          if (m.parent_fitness != v.next_parent_fitness) m.parent_fitness[seat] = f;
-        }
+        seat_survivors(v, end, m.counts[p], slot_of(m.entry[p]), fitness_at(p),
+                       m.parent_fitness != v.next_parent_fitness ? m.parent_fitness : nullptr);
       });
   __syncthreads();
   const float* parent_fitness = m.parent_fitness;
@@ -279,7 +279,7 @@ __global__ void __launch_bounds__(kStepThreads)
       [&](int r, std::uint32_t k, int e) {
         key[r] = k;
         entry[r] = e;
-        fitness[r] = e < a.parents_in ? v.parent_fitness[e] : v.offspring_fitness[e - a.parents_in];
+        fitness[r] = pool_fitness(v, a, e);
       });
   __syncthreads();
 
@@ -354,11 +354,8 @@ __global__ void __launch_bounds__(kStepThreads)
   const int step = static_cast<int>(gridDim.x) * kStepThreads;
   const int n = a.parents_in + a.offspring_in;
   const Champion champion = *v.champion;  // block 0 replaces it at the end
-  auto slot_of = [&](int e) { return e < a.parents_in ? v.parent_slot[e] : v.offspring_slot[e - a.parents_in]; };
-  auto fitness_at = [&](int p) {
-    const int e = v.sorted_entries[p];
-    return e < a.parents_in ? v.parent_fitness[e] : v.offspring_fitness[e - a.parents_in];
-  };
+  auto slot_of = [&](int e) { return pool_slot(v, a, e); };
+  auto fitness_at = [&](int p) { return pool_fitness(v, a, v.sorted_entries[p]); };
 
   // rank: blocks sort chunks of the offspring into v.prefix (the wheel's array, not written
   // until they are merged)
@@ -404,12 +401,7 @@ __global__ void __launch_bounds__(kStepThreads)
   tile_scan<std::int32_t, ScanI32>(
       sh.scan.i32, offset32, n, count,
       [&](int p, std::int32_t end) {
-        const int slot = slot_of(v.sorted_entries[p]);
-        const float f = fitness_at(p);
-        for (int seat = end - v.counts[p]; seat < end; ++seat) {
-          v.next_parent_slot[seat] = slot;
-          v.next_parent_fitness[seat] = f;
-        }
+        seat_survivors(v, end, v.counts[p], slot_of(v.sorted_entries[p]), fitness_at(p), nullptr);
       },
       totals.counts);
   grid.sync();

@@ -19,6 +19,7 @@
 #include <cstdint>
 
 #include "es/population.hpp"
+#include "evo/hd.hpp"
 #include "evo/status.hpp"
 #include "gpu/stream.hpp"
 
@@ -31,6 +32,14 @@ struct ReplaceArgs {
   int elites;        // survivors kept by rank before the roulette
   std::uint32_t generation;
 };
+
+// Pool entry e's fitness and row: a parent's below parents_in, an offspring's from there.
+EVO_HD float pool_fitness(const PopulationView& v, const ReplaceArgs& a, int e) {
+  return e < a.parents_in ? v.parent_fitness[e] : v.offspring_fitness[e - a.parents_in];
+}
+EVO_HD std::int32_t pool_slot(const PopulationView& v, const ReplaceArgs& a, int e) {
+  return e < a.parents_in ? v.parent_slot[e] : v.offspring_slot[e - a.parents_in];
+}
 
 // The replacement of generation g (after its offspring were evaluated), or of the initial population.
 ReplaceArgs replace_args(const EsConstants& c, std::uint32_t g);

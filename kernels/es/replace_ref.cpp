@@ -17,10 +17,8 @@ ReplaceArgs replace_args(const EsConstants& c, std::uint32_t g) {
 
 void replace_ref(const EsConstants& c, PopulationView& v, const ReplaceArgs& a) {
   const int n = a.parents_in + a.offspring_in;
-  auto slot_of = [&](int e) { return e < a.parents_in ? v.parent_slot[e] : v.offspring_slot[e - a.parents_in]; };
-  auto fitness_of = [&](int e) {
-    return e < a.parents_in ? v.parent_fitness[e] : v.offspring_fitness[e - a.parents_in];
-  };
+  auto slot_of = [&](int e) { return pool_slot(v, a, e); };
+  auto fitness_of = [&](int e) { return pool_fitness(v, a, e); };
 
   // rank
   for (int e = 0; e < n; ++e) {
