@@ -55,8 +55,8 @@ Status check_launch(const ShardController& c, int shard, int first, int count) {
   return Status::ok();
 }
 
-Status map_tasks(const SlotTask* tasks, int first, int count, const std::int32_t* genome_rows, int trials, int robots,
-                 std::int32_t* rows, std::uint8_t* fresh) {
+Status RobotRows::map(const SlotTask* tasks, int first, int count, std::int32_t* rows, std::uint8_t* fresh) const {
+  const int robots = this->robots();
   for (int j = first; j < first + count; ++j) {
     const SlotTask& t = tasks[j];
     if (t.robot == SlotTask::kIdle) {
@@ -69,7 +69,7 @@ Status map_tasks(const SlotTask* tasks, int first, int count, const std::int32_t
                               " is out of range: must be " + std::to_string(SlotTask::kIdle) + " (idle) or in [0, " +
                               std::to_string(robots) + ")");
     }
-    rows[j] = genome_rows[t.robot / trials];
+    rows[j] = genome_rows[static_cast<std::size_t>(t.robot / trials)];
     fresh[j] = t.fresh != 0 ? 1 : 0;
   }
   return Status::ok();
@@ -101,17 +101,14 @@ class HostShardController final : public ShardController {
     EVO_RETURN_IF_ERROR(check_begin(*this, g, trials));
     genes_ = g.genes;
     row_stride_ = g.row_stride;
-    genome_rows_.assign(g.rows, g.rows + g.count);
-    trials_ = trials;
-    robots_ = g.count * trials;
+    robots_ = {std::vector<std::int32_t>(g.rows, g.rows + g.count), trials};
     return Status::ok();
   }
 
   Status launch(int shard, int first, int count) override {
     EVO_RETURN_IF_ERROR(check_launch(*this, shard, first, count));
     const auto t0 = std::chrono::steady_clock::now();
-    EVO_RETURN_IF_ERROR(
-        map_tasks(tasks_.data(), first, count, genome_rows_.data(), trials_, robots_, rows_.data(), fresh_.data()));
+    EVO_RETURN_IF_ERROR(robots_.map(tasks_.data(), first, count, rows_.data(), fresh_.data()));
     const ElmanBatch b{shape_,
                        genes_,
                        row_stride_,
@@ -149,9 +146,7 @@ class HostShardController final : public ShardController {
   std::vector<double> seconds_;  // per shard (shards may launch from different threads)
   const float* genes_ = nullptr;
   std::int64_t row_stride_ = 0;
-  std::vector<std::int32_t> genome_rows_;  // begin()'s rows
-  int trials_ = 1;
-  int robots_ = 0;
+  RobotRows robots_;  // begin()'s
 };
 
 }  // namespace

@@ -103,13 +103,12 @@ class CudaShardController final : public ShardController {
     for (Launch& l : launches_) l.pending = false;
     genes_ = g.genes;
     row_stride_ = g.row_stride;
-    trials_ = trials;
-    robots_ = g.count * trials;
     // the launches map slots to genome rows on the host
-    genome_rows_.resize(static_cast<std::size_t>(g.count));
+    robots_.trials = trials;
+    robots_.genome_rows.resize(static_cast<std::size_t>(g.count));
     if (g.count > 0) {
-      EVO_CUDA_RETURN_IF_ERROR(
-          cudaMemcpy(genome_rows_.data(), g.rows, genome_rows_.size() * sizeof(std::int32_t), cudaMemcpyDeviceToHost));
+      EVO_CUDA_RETURN_IF_ERROR(cudaMemcpy(robots_.genome_rows.data(), g.rows,
+                                          robots_.genome_rows.size() * sizeof(std::int32_t), cudaMemcpyDeviceToHost));
     }
     return Status::ok();
   }
@@ -119,7 +118,7 @@ class CudaShardController final : public ShardController {
     Launch& l = launches_[static_cast<std::size_t>(shard)];
     l.pending = false;
     if (count == 0) return Status::ok();
-    EVO_RETURN_IF_ERROR(map_tasks(h_tasks_, first, count, genome_rows_.data(), trials_, robots_, h_rows_, h_fresh_));
+    EVO_RETURN_IF_ERROR(robots_.map(h_tasks_, first, count, h_rows_, h_fresh_));
     cudaStream_t s = streams_[static_cast<std::size_t>(shard)];
     const auto S = static_cast<std::size_t>(shape_.inputs);
     const auto A = static_cast<std::size_t>(shape_.outputs);
@@ -187,9 +186,7 @@ class CudaShardController final : public ShardController {
   std::uint8_t* h_fresh_ = nullptr;
   const float* genes_ = nullptr;
   std::int64_t row_stride_ = 0;
-  std::vector<std::int32_t> genome_rows_;  // begin()'s rows, on the host
-  int trials_ = 1;
-  int robots_ = 0;
+  RobotRows robots_;  // begin()'s, rows on the host
 
   // the device's address of a byte of host_
   template <class T>
