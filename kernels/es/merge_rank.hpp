@@ -42,21 +42,24 @@ EVO_HD int count_below(int n, Get get, T x) {
 inline constexpr int kMaxSortedChunks = 8;
 
 // How many of the `count` offspring sort values in `sorted`, in chunks of `chunk` each sorted on
-// its own, are below x: the chunks' binary searches run in lockstep, so that their loads overlap.
-EVO_HD int count_below_chunks(const std::uint64_t* sorted, int count, int chunk, std::uint64_t x) {
-  int lo[kMaxSortedChunks];
-  int len[kMaxSortedChunks];
+// its own (at most kChunks of them), are below x, leaving out chunk `skip` (none if it is -1):
+// the chunks' binary searches run in lockstep, so that their loads overlap.
+template <int kChunks>
+EVO_HD int count_below_chunks(const std::uint64_t* sorted, int count, int chunk, std::uint64_t x, int skip) {
+  static_assert(kChunks >= 1 && kChunks <= kMaxSortedChunks);
+  int lo[kChunks];
+  int len[kChunks];
   EVO_UNROLL
-  for (int k = 0; k < kMaxSortedChunks; ++k) {
+  for (int k = 0; k < kChunks; ++k) {
     const int left = count - k * chunk;  // this chunk's values and the later chunks'
     lo[k] = k * chunk;
-    len[k] = left < 0 ? 0 : (left < chunk ? left : chunk);
+    len[k] = left < 0 || k == skip ? 0 : (left < chunk ? left : chunk);
   }
   int searching = 1;
   while (searching) {
     searching = 0;
     EVO_UNROLL
-    for (int k = 0; k < kMaxSortedChunks; ++k) {
+    for (int k = 0; k < kChunks; ++k) {
       if (len[k] == 0) continue;
       const int half = len[k] / 2;
       if (sorted[lo[k] + half] < x) {
@@ -70,27 +73,31 @@ EVO_HD int count_below_chunks(const std::uint64_t* sorted, int count, int chunk,
   }
   int below = 0;
   EVO_UNROLL
-  for (int k = 0; k < kMaxSortedChunks; ++k) below += lo[k] - k * chunk;  // 0 for a chunk past the end
+  for (int k = 0; k < kChunks; ++k) below += lo[k] - k * chunk;  // 0 for a chunk past the end or skipped
   return below;
 }
 
 // Ranks pool entries first, first + step, ... of replacement a: `sorted` holds the offspring's
-// sort values in chunks of `chunk` (at most kMaxSortedChunks, each sorted ascending),
+// sort values in chunks of `chunk` (at most kChunks, each sorted ascending),
 // parent_key(i) is parent i's key (ascending in i); rank(r, key, entry) receives each entry's rank.
-template <class ParentKey, class Rank>
+// An offspring's place among the offspring is its place in its own chunk plus the searches of
+// the others; with one chunk it is where the sort put it.
+template <int kChunks, class ParentKey, class Rank>
 EVO_HD void merge_ranks(const ReplaceArgs& a, const std::uint64_t* sorted, int chunk, ParentKey parent_key, int first,
                         int step, Rank rank) {
   const int n = a.parents_in + a.offspring_in;
   for (int e = first; e < n; e += step) {
     if (e < a.parents_in) {
       const std::uint32_t k = parent_key(e);
-      rank(e + count_below_chunks(sorted, a.offspring_in, chunk, offspring_sort_value(k, 0)), k, e);
+      rank(e + count_below_chunks<kChunks>(sorted, a.offspring_in, chunk, offspring_sort_value(k, 0), -1), k, e);
     } else {
-      const std::uint64_t x = sorted[e - a.parents_in];
+      const int s = e - a.parents_in;  // its place in the sorted chunks
+      const std::uint64_t x = sorted[s];
       const auto k = static_cast<std::uint32_t>(x >> 32);
       const int j = static_cast<int>(x & 0xFFFFFFFFu);
-      rank(count_below_chunks(sorted, a.offspring_in, chunk, x) + count_below<true>(a.parents_in, parent_key, k), k,
-           a.parents_in + j);
+      const int own = s / chunk;
+      const int below = s - own * chunk + count_below_chunks<kChunks>(sorted, a.offspring_in, chunk, x, own);
+      rank(below + count_below<true>(a.parents_in, parent_key, k), k, a.parents_in + j);
     }
   }
 }

@@ -29,7 +29,12 @@ constexpr int kFusedMaxPool = 2048;
 // of kGridSortChunk in shared memory (8 bytes each): up to kMaxSortedChunks chunks (and as many
 // parents, for generation 0), else the device sort
 constexpr int kGridSortChunk = 2048;
-constexpr std::size_t kGridSortBytes = kGridSortChunk * sizeof(std::uint64_t);
+// The offspring sort (sort_offspring) holds kSortItems consecutive values a thread in registers:
+// its stages of stride below kSortItems run in registers, those below kSortWarpSpan by warp
+// shuffles, and only the wider ones through shared memory, with a barrier each.
+constexpr int kSortItems = 4;
+constexpr int kSortWarpSpan = 32 * kSortItems;
+static_assert(kFusedMaxPool <= kStepThreads * kSortItems && kGridSortChunk <= kStepThreads * kSortItems);
 
 using ScanU64 = cub::BlockScan<std::uint64_t, kStepThreads>;
 using ScanI32 = cub::BlockScan<std::int32_t, kStepThreads>;
@@ -210,51 +215,103 @@ __host__ __device__ inline std::uint32_t pow2_at_least(int n) {
   return p;
 }
 
+// The width of sort_offspring for `count` values: a power of two, and whole warps of threads.
+__host__ __device__ inline std::uint32_t sort_width(int count) {
+  const std::uint32_t p = pow2_at_least(count);
+  return p < kSortWarpSpan ? kSortWarpSpan : p;
+}
+
 // The fused step's shared memory, in bytes from its start (host and device compute the same).
 struct FusedLayout {
-  std::uint32_t sort_items;  // offspring_in rounded up to a power of two: the bitonic sort's width
+  std::uint32_t sort_items;  // sort_width(offspring_in): the bitonic sort's
   std::uint32_t key, entry, fitness, counts, parent_fitness, slot_used, bytes;
 };
 
 __host__ __device__ inline FusedLayout fused_layout(const EsConstants& c, const ReplaceArgs& a) {
   const std::uint32_t n = static_cast<std::uint32_t>(a.parents_in + a.offspring_in);
   FusedLayout l{};
-  l.sort_items = pow2_at_least(a.offspring_in);
+  l.sort_items = sort_width(a.offspring_in);
   // the wheel comes first (8-byte aligned) and doubles as the sort's buffer
   l.key = 8 * (n > l.sort_items ? n : l.sort_items);
   l.entry = l.key + 4 * n;
   l.fitness = l.entry + 4 * n;
-  l.counts = l.fitness + 4 * n;  // holds the parents' keys while ranking
-  l.parent_fitness = l.counts + 4 * n;
+  l.counts = l.fitness + 4 * n;         // holds the offspring's fitness while ranking
+  l.parent_fitness = l.counts + 4 * n;  // holds the old parents' fitness while ranking
   l.slot_used = l.parent_fitness + 4 * static_cast<std::uint32_t>(c.mu);
   l.bytes = l.slot_used + 4 * static_cast<std::uint32_t>(c.slots);
   return l;
 }
 
+// Bitonic compare-exchange of a pair whose lower value sits at position i: ascending where the
+// pair lies in an ascending run of the stage's `size`.
+__device__ __forceinline__ void order_pair(std::uint64_t& low, std::uint64_t& high, int i, int size) {
+  const bool ascending = (i & size) == 0;
+  if ((low > high) == ascending) {
+    const std::uint64_t t = low;
+    low = high;
+    high = t;
+  }
+}
+
 // The sort values (merge_rank.hpp) of offspring [first, first + count), sorted ascending into
-// `sorted` [width, a power of two >= count] by a bitonic sort, the padding last.
+// `sorted` [width = sort_width(count)] by a bitonic sort, the padding last. Thread t holds
+// positions [kSortItems t, kSortItems (t + 1)) in x; the threads holding any are whole warps.
 __device__ void sort_offspring(const PopulationView& v, int first, int count, std::uint64_t* sorted, int width) {
   const int tid = static_cast<int>(threadIdx.x);
-  for (int t = tid; t < width; t += kStepThreads) {
-    const int j = first + t;
-    sorted[t] = t < count ? offspring_sort_value(descending_key(v.offspring_fitness[j]), j) : ~std::uint64_t{0};
+  const int base = tid * kSortItems;
+  const bool holds = base < width;
+  std::uint64_t x[kSortItems];
+  EVO_UNROLL
+  for (int r = 0; r < kSortItems; ++r) {
+    const int t = base + r;
+    x[r] =
+        t < count ? offspring_sort_value(descending_key(v.offspring_fitness[first + t]), first + t) : ~std::uint64_t{0};
   }
-  __syncthreads();
   for (int size = 2; size <= width; size *= 2) {
-    for (int stride = size / 2; stride > 0; stride /= 2) {
-      for (int t = tid; t < width / 2; t += kStepThreads) {
-        const int i = 2 * t - (t & (stride - 1));  // t with a zero bit inserted at `stride`
-        const int k = i + stride;
-        const std::uint64_t x = sorted[i];
-        const std::uint64_t y = sorted[k];
-        if ((x > y) == ((i & size) == 0)) {
-          sorted[i] = y;
-          sorted[k] = x;
-        }
+    int stride = size / 2;
+    if (stride >= kSortWarpSpan) {  // the same for every thread: the barriers are uniform
+      if (holds) {
+        EVO_UNROLL
+        for (int r = 0; r < kSortItems; ++r) sorted[base + r] = x[r];
       }
       __syncthreads();
+      for (; stride >= kSortWarpSpan; stride /= 2) {
+        for (int t = tid; t < width / 2; t += kStepThreads) {
+          const int i = 2 * t - (t & (stride - 1));  // t with a zero bit inserted at `stride`
+          order_pair(sorted[i], sorted[i + stride], i, size);
+        }
+        __syncthreads();
+      }
+      if (holds) {
+        EVO_UNROLL
+        for (int r = 0; r < kSortItems; ++r) x[r] = sorted[base + r];
+      }
     }
+    if (!holds) continue;
+    for (; stride >= kSortItems; stride /= 2) {
+      const int lanes = stride / kSortItems;  // the partner's lane, xor
+      const bool lower = (tid & lanes) == 0;
+      EVO_UNROLL
+      for (int r = 0; r < kSortItems; ++r) {
+        const std::uint64_t y = __shfl_xor_sync(0xFFFFFFFFu, x[r], lanes);
+        const bool keep_min = lower == (((base + r) & size) == 0);  // lower in an ascending run, or not in neither
+        x[r] = keep_min == (x[r] < y) ? x[r] : y;
+      }
+    }
+    static_assert(kSortItems == 4, "the register stages below are written out for four values");
+    if (stride == 2) {
+      order_pair(x[0], x[2], base, size);
+      order_pair(x[1], x[3], base + 1, size);
+      stride = 1;
+    }
+    order_pair(x[0], x[1], base, size);
+    order_pair(x[2], x[3], base + 2, size);
   }
+  if (holds) {
+    EVO_UNROLL
+    for (int r = 0; r < kSortItems; ++r) sorted[base + r] = x[r];
+  }
+  __syncthreads();
 }
 
 extern __shared__ __align__(16) unsigned char s_step[];
@@ -270,16 +327,20 @@ __global__ void __launch_bounds__(kStepThreads)
   auto* key = reinterpret_cast<std::uint32_t*>(s_step + l.key);
   auto* entry = reinterpret_cast<std::int32_t*>(s_step + l.entry);
   auto* fitness = reinterpret_cast<float*>(s_step + l.fitness);
-  auto* parent_key = reinterpret_cast<std::uint32_t*>(s_step + l.counts);
+  // the pool's fitness by entry, while ranking, in arrays written only after it
+  auto* old_parent_fitness = reinterpret_cast<float*>(s_step + l.parent_fitness);
+  auto* offspring_fitness = reinterpret_cast<float*>(s_step + l.counts);
 
-  for (int i = tid; i < a.parents_in; i += kStepThreads) parent_key[i] = descending_key(v.parent_fitness[i]);
-  sort_offspring(v, 0, a.offspring_in, sorted, static_cast<int>(l.sort_items));
-  merge_ranks(
-      a, sorted, static_cast<int>(l.sort_items), [&](int i) { return parent_key[i]; }, tid, kStepThreads,
+  for (int i = tid; i < a.parents_in; i += kStepThreads) old_parent_fitness[i] = v.parent_fitness[i];
+  for (int j = tid; j < a.offspring_in; j += kStepThreads) offspring_fitness[j] = v.offspring_fitness[j];
+  sort_offspring(v, 0, a.offspring_in, sorted, static_cast<int>(l.sort_items));  // ends on a barrier
+  merge_ranks<1>(
+      a, sorted, static_cast<int>(l.sort_items), [&](int i) { return descending_key(old_parent_fitness[i]); }, tid,
+      kStepThreads,
       [&](int r, std::uint32_t k, int e) {
         key[r] = k;
         entry[r] = e;
-        fitness[r] = pool_fitness(v, a, e);
+        fitness[r] = e < a.parents_in ? old_parent_fitness[e] : offspring_fitness[e - a.parents_in];
       });
   __syncthreads();
 
@@ -335,6 +396,13 @@ struct GridTotals {
   std::int32_t* free_rows;      // [blocks]
 };
 
+// grid_step_kernel's dynamic shared memory: a sort chunk, then the parents' wheel
+__host__ __device__ inline std::size_t grid_shared_bytes(const EsConstants& c) {
+  const auto chunk = static_cast<std::size_t>(kGridSortChunk);
+  const auto mu = static_cast<std::size_t>(c.mu);
+  return (chunk > mu ? chunk : mu) * sizeof(std::uint64_t);
+}
+
 // The whole step of a pool too large for fused_step_kernel, with at most
 // kMaxSortedChunks x kGridSortChunk offspring, over a cooperative grid of at most kStepThreads
 // blocks: the first blocks sort a chunk of the offspring each in shared memory
@@ -363,13 +431,13 @@ __global__ void __launch_bounds__(kStepThreads)
   if (chunk_first < a.offspring_in) {
     auto* sorted = reinterpret_cast<std::uint64_t*>(s_step);
     const int count = min(kGridSortChunk, a.offspring_in - chunk_first);
-    sort_offspring(v, chunk_first, count, sorted, static_cast<int>(pow2_at_least(count)));
+    sort_offspring(v, chunk_first, count, sorted, static_cast<int>(sort_width(count)));
     for (int t = tid; t < count; t += kStepThreads) v.prefix[chunk_first + t] = sorted[t];
   }
   for (int p = first; p < n; p += step) v.counts[p] = p < a.elites ? 1 : 0;
   for (int r = first; r < c.slots; r += step) v.slot_used[r] = 0;
   grid.sync();
-  merge_ranks(
+  merge_ranks<kMaxSortedChunks>(
       a, v.prefix, kGridSortChunk, [&](int i) { return descending_key(v.parent_fitness[i]); }, first, step,
       [&](int r, std::uint32_t k, int e) {
         v.sorted_keys[r] = k;
@@ -436,16 +504,26 @@ __global__ void __launch_bounds__(kStepThreads)
         if (!v.slot_used[r] && free_through <= c.lambda) v.offspring_slot[free_through - 1] = r;
       },
       totals.free_rows);
+  // the pairs, each block drawing on its own copy of the parents' wheel in shared memory
+  auto* wheel = reinterpret_cast<std::uint64_t*>(s_step);
+  for (int i = tid; i < c.mu; i += kStepThreads) wheel[i] = v.prefix[i];
+  __syncthreads();
   PopulationView next = v;
   next.parent_slot = v.next_parent_slot;
   for (int p = first; 2 * p < c.lambda; p += step) {
-    write_pair(c, next, plan_pair(c, a.generation + 1, p, v.prefix, parent_total), p);
+    write_pair(c, next, plan_pair(c, a.generation + 1, p, wheel, parent_total), p);
   }
 
-  // champion and statistics (warp 0 of block 0)
-  if (blockIdx.x == 0 && tid < kSumLanes) {
-    if (tid == 0) *v.champion = next_champion;
-    write_stats(a, v, parent_fitness, parents_finite, v.sorted_entries[0], next_champion, host_stats);
+  // champion and statistics: block 0 stages the parents' fitness in shared memory for warp 0
+  if (blockIdx.x == 0) {
+    __syncthreads();
+    auto* staged = reinterpret_cast<float*>(s_step);
+    for (int i = tid; i < c.mu; i += kStepThreads) staged[i] = parent_fitness[i];
+    __syncthreads();
+    if (tid < kSumLanes) {
+      if (tid == 0) *v.champion = next_champion;
+      write_stats(a, v, staged, parents_finite, v.sorted_entries[0], next_champion, host_stats);
+    }
   }
 }
 
@@ -498,10 +576,12 @@ Status prepare_replace_cuda(const EsConstants& c, ReplaceCudaResources& r) {
   // generation 0 sorts mu offspring, the later ones lambda
   const int chunks = (std::max(c.mu, c.lambda) + kGridSortChunk - 1) / kGridSortChunk;
   r.grid_blocks = 0;
-  if (!r.fused && cooperative && chunks <= kMaxSortedChunks) {
+  if (!r.fused && cooperative && chunks <= kMaxSortedChunks && grid_shared_bytes(c) <= limit) {
+    EVO_CUDA_RETURN_IF_ERROR(
+        cudaFuncSetAttribute(grid_step_kernel, cudaFuncAttributeMaxDynamicSharedMemorySize, static_cast<int>(limit)));
     int per_sm = 0;
     EVO_CUDA_RETURN_IF_ERROR(
-        cudaOccupancyMaxActiveBlocksPerMultiprocessor(&per_sm, grid_step_kernel, kStepThreads, kGridSortBytes));
+        cudaOccupancyMaxActiveBlocksPerMultiprocessor(&per_sm, grid_step_kernel, kStepThreads, grid_shared_bytes(c)));
     // one block per SM at most: more would only add to every grid barrier
     r.grid_blocks = std::min({sms, sms * per_sm, kStepThreads});
     if (r.grid_blocks < chunks) r.grid_blocks = 0;
@@ -534,7 +614,7 @@ Status replace_cuda(const EsConstants& c, PopulationView& v, const ReplaceArgs& 
     void* params[] = {&constants, &view, &args, &totals, &host_stats};
     EVO_CUDA_RETURN_IF_ERROR(cudaLaunchCooperativeKernel(reinterpret_cast<const void*>(grid_step_kernel),
                                                          dim3(static_cast<unsigned>(r.grid_blocks)), dim3(kStepThreads),
-                                                         params, kGridSortBytes, stream));
+                                                         params, grid_shared_bytes(c), stream));
     EVO_RETURN_IF_ERROR(gpu::launch_status("grid_step_kernel"));
   } else {
     key_kernel<<<(n + kKeyThreads - 1) / kKeyThreads, kKeyThreads, 0, stream>>>(v, a);

@@ -53,8 +53,9 @@ Ranked stable_sorted(const std::vector<float>& parents, const std::vector<float>
   return r;
 }
 
-// The same pool ranked by merge_ranks over offspring sorted in chunks of `chunk`, in `step`
-// interleaved passes (as the grid's blocks stride over the pool).
+// The same pool ranked by merge_ranks over offspring sorted in chunks of `chunk` (at most
+// kChunks), in `step` interleaved passes (as the grid's blocks stride over the pool).
+template <int kChunks>
 Ranked merged(const std::vector<float>& parents, const std::vector<float>& offspring, int chunk, int step) {
   const int P = static_cast<int>(parents.size());
   const int Q = static_cast<int>(offspring.size());
@@ -70,7 +71,7 @@ Ranked merged(const std::vector<float>& parents, const std::vector<float>& offsp
   r.entry.assign(static_cast<std::size_t>(P + Q), -1);
   const auto parent_key = [&](int i) { return descending_key(parents[static_cast<std::size_t>(i)]); };
   for (int first = 0; first < step; ++first) {
-    merge_ranks(a, sorted.data(), chunk, parent_key, first, step, [&](int rank, std::uint32_t k, int e) {
+    merge_ranks<kChunks>(a, sorted.data(), chunk, parent_key, first, step, [&](int rank, std::uint32_t k, int e) {
       EXPECT_EQ(r.entry[static_cast<std::size_t>(rank)], -1) << "rank " << rank << " given twice";
       r.key[static_cast<std::size_t>(rank)] = k;
       r.entry[static_cast<std::size_t>(rank)] = e;
@@ -92,14 +93,23 @@ TEST(MergeRank, GivesTheStableSortOfThePoolForAnyChunkingAndStriding) {
     std::stable_sort(parents.begin(), parents.end(),
                      [](float x, float y) { return descending_key(x) < descending_key(y); });
     const Ranked want = stable_sorted(parents, offspring);
-    const int one_chunk = Q;
     const int most_chunks = (Q + kMaxSortedChunks - 1) / kMaxSortedChunks;  // kMaxSortedChunks chunks
-    for (int chunk : {one_chunk, most_chunks, std::max(1, Q / 3)}) {
+    int sort_width = 1;  // the fused step's chunk: its sort's width, a power of two
+    while (sort_width < Q) sort_width *= 2;
+    // one chunk searched as the fused step searches it, then chunks as the grid's are (up to eight)
+    struct Chunking {
+      int chunk;
+      bool one_chunk_search;
+    };
+    for (const Chunking ch : {Chunking{sort_width, true}, Chunking{Q, false}, Chunking{most_chunks, false},
+                              Chunking{std::max(1, Q / 3), false}}) {
+      const int chunk = ch.chunk;
       for (int step : {1, 7}) {
-        const Ranked got = merged(parents, offspring, chunk, step);
+        const Ranked got = ch.one_chunk_search ? merged<1>(parents, offspring, chunk, step)
+                                               : merged<kMaxSortedChunks>(parents, offspring, chunk, step);
         const std::string where = "trial " + std::to_string(trial) + ": " + std::to_string(P) + " parents, " +
-                                  std::to_string(Q) + " offspring, chunk " + std::to_string(chunk) + ", step " +
-                                  std::to_string(step);
+                                  std::to_string(Q) + " offspring, chunk " + std::to_string(chunk) +
+                                  (ch.one_chunk_search ? " (one-chunk search)" : "") + ", step " + std::to_string(step);
         ASSERT_EQ(got.entry, want.entry) << where;
         ASSERT_EQ(got.key, want.key) << where;
       }
