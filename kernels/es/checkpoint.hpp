@@ -1,11 +1,13 @@
 // Checkpoint files: an engine's Snapshot on disk, so that a job resumes after a crash
 // exactly as if never interrupted (Engine::restore), on either backend.
 //
-// Format (version 1), every number little-endian, no padding:
+// Format (version 2), every number little-endian, no padding. Version 2: a snapshot is taken after
+// the next generation's offspring were bred, so offspring_genes are those offspring (version 1 held
+// the rows before breeding, and is refused):
 //
 //   offset  size  field
 //        0     8  magic "EVOCKPT1"
-//        8     4  u32 format version (1)
+//        8     4  u32 format version (2)
 //       12     4  u32 reserved, 0
 //       16     8  u64 file size in bytes, this header and the checksum included
 //       24     8  i64 generation
@@ -32,7 +34,7 @@
 namespace evo::es {
 
 inline constexpr char kCheckpointMagic[8] = {'E', 'V', 'O', 'C', 'K', 'P', 'T', '1'};
-inline constexpr std::uint32_t kCheckpointVersion = 1;
+inline constexpr std::uint32_t kCheckpointVersion = 2;
 
 // The checkpoint file's bytes for a snapshot.
 std::string encode_checkpoint(const Snapshot& s);

@@ -20,7 +20,6 @@
 namespace evo::es {
 
 Expected<GenerationStats> Engine::step() {
-  EVO_RETURN_IF_ERROR(ask());
   EVO_RETURN_IF_ERROR(evaluate());
   return tell();
 }
@@ -243,12 +242,8 @@ class CpuEngine final : public Engine {
     EVO_RETURN_IF_ERROR(evaluate_rows(c_.mu));
     replace_ref(c_, state_.view, replace_args(c_, 0));
     generation_ = 0;
+    breed_ref(c_, state_.view, 1, threads_);
     return state_.stats;
-  }
-
-  Status ask() override {
-    breed_ref(c_, state_.view, static_cast<std::uint32_t>(generation_ + 1), threads_);
-    return Status::ok();
   }
 
   Status evaluate() override { return evaluate_rows(c_.lambda); }
@@ -256,6 +251,7 @@ class CpuEngine final : public Engine {
   Expected<GenerationStats> tell() override {
     ++generation_;
     replace_ref(c_, state_.view, replace_args(c_, static_cast<std::uint32_t>(generation_)));
+    breed_ref(c_, state_.view, static_cast<std::uint32_t>(generation_ + 1), threads_);
     return state_.stats;
   }
 

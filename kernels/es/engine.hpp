@@ -1,8 +1,8 @@
-// The ES engine: one job's population on one backend, driven ask / evaluate / tell.
+// The ES engine: one job's population on one backend, driven evaluate / tell.
 //
 //   auto engine = make_engine(model);          // allocates everything the job needs
-//   engine->start();                           // generation 0: init, evaluate, rank
-//   while (...) { engine->ask(); engine->evaluate(); auto stats = engine->tell(); }
+//   engine->start();                           // generation 0, and generation 1's offspring
+//   while (...) { engine->evaluate(); auto stats = engine->tell(); }
 //
 // Both backends run the same operators (init, breed, replace) on the same layout and
 // give bit-identical state after every phase; only the stats cross to the host.
@@ -71,22 +71,21 @@ class Engine {
   // the launch shapes in use (for CPU, zeros).
   virtual LaunchShape launch_shape() const = 0;
 
-  // Draws, evaluates and ranks generation 0, and plans generation 1's breeding.
+  // Draws, evaluates and ranks generation 0, then selects and breeds generation 1's offspring.
   virtual Expected<GenerationStats> start() = 0;
-  // Breeds the next generation's offspring (selection was planned by the last tell).
-  virtual Status ask() = 0;
   // Evaluates the offspring on the job's task.
   virtual Status evaluate() = 0;
-  // Replacement, statistics, and the next generation's selection.
+  // Replacement and statistics, then the next generation's selection and breeding. Breeding
+  // is queued behind the statistics on the CUDA backend: they return while it runs.
   virtual Expected<GenerationStats> tell() = 0;
 
-  // ask + evaluate + tell.
+  // evaluate + tell.
   Expected<GenerationStats> step();
 
   // A host copy of the whole state.
   virtual Expected<Snapshot> snapshot() = 0;
   // Replaces the whole state with a snapshot taken after start() or tell() by an engine of
-  // the same job, on either backend; ask / evaluate / tell then continue exactly as there.
+  // the same job, on either backend; evaluate / tell then continue exactly as there.
   // Refuses (invalid_argument, naming the field, its value and the limit) a snapshot of
   // other sizes or with inconsistent rows, leaving the state as it was.
   virtual Status restore(const Snapshot& s) = 0;

@@ -85,6 +85,7 @@ class CudaEngine final : public Engine {
     if (h_genes_) cudaFreeHost(h_genes_);
     if (start_) cudaEventDestroy(start_);
     if (stop_) cudaEventDestroy(stop_);
+    if (stepped_) cudaEventDestroy(stepped_);
   }
 
   // Allocates the job's whole state once; refuses a job that does not fit.
@@ -130,6 +131,7 @@ class CudaEngine final : public Engine {
     }
     EVO_CUDA_RETURN_IF_ERROR(cudaEventCreate(&start_));
     EVO_CUDA_RETURN_IF_ERROR(cudaEventCreate(&stop_));
+    EVO_CUDA_RETURN_IF_ERROR(cudaEventCreateWithFlags(&stepped_, cudaEventDisableTiming));
     EVO_CUDA_RETURN_IF_ERROR(cudaMemsetAsync(arena_, 0, counter.used(), stream_));
     const Champion none = no_champion();
     EVO_CUDA_RETURN_IF_ERROR(cudaMemcpyAsync(view_.champion, &none, sizeof none, cudaMemcpyHostToDevice, stream_));
@@ -149,25 +151,25 @@ class CudaEngine final : public Engine {
     EVO_RETURN_IF_ERROR(evaluate_rows(c_.mu));
     EVO_RETURN_IF_ERROR(replace_cuda(c_, view_, replace_args(c_, 0), replace_, stream_));
     generation_ = 0;
-    return fetch_stats();
-  }
-
-  Status ask() override {
-    const auto g = static_cast<std::uint32_t>(generation_ + 1);
+    EVO_CUDA_RETURN_IF_ERROR(cudaEventRecord(stepped_, stream_));
     if (shape_.breed_block == 0) {
       // breeding is idempotent, so timing it on the real plan changes nothing
-      auto launch = [&](int block) { return breed_cuda(c_, view_, g, stream_, block); };
+      auto launch = [&](int block) { return breed_cuda(c_, view_, 1, stream_, block); };
       EVO_RETURN_IF_ERROR(tune("breed block", kBreedCandidates, breed_cuda_max_block(), launch, shape_.breed_block));
     }
-    return breed_cuda(c_, view_, g, stream_, shape_.breed_block);
+    EVO_RETURN_IF_ERROR(breed_cuda(c_, view_, 1, stream_, shape_.breed_block));
+    return fetch_stats();
   }
 
   Status evaluate() override { return evaluate_rows(c_.lambda); }
 
   Expected<GenerationStats> tell() override {
-    const auto g = static_cast<std::uint32_t>(generation_ + 1);
-    EVO_RETURN_IF_ERROR(replace_cuda(c_, view_, replace_args(c_, g), replace_, stream_));
+    EVO_RETURN_IF_ERROR(
+        replace_cuda(c_, view_, replace_args(c_, static_cast<std::uint32_t>(generation_ + 1)), replace_, stream_));
     ++generation_;
+    EVO_CUDA_RETURN_IF_ERROR(cudaEventRecord(stepped_, stream_));
+    EVO_RETURN_IF_ERROR(
+        breed_cuda(c_, view_, static_cast<std::uint32_t>(generation_ + 1), stream_, shape_.breed_block));
     return fetch_stats();
   }
 
@@ -276,9 +278,10 @@ class CudaEngine final : public Engine {
     return Status::ok();
   }
 
-  // the statistics of the step queued last, which it wrote to mapped host memory
+  // the statistics of the step queued last, which it wrote to mapped host memory (the
+  // breeding queued after it may still run)
   Expected<GenerationStats> fetch_stats() {
-    EVO_CUDA_RETURN_IF_ERROR(cudaStreamSynchronize(stream_));
+    EVO_CUDA_RETURN_IF_ERROR(cudaEventSynchronize(stepped_));
     return *h_stats_;
   }
 
@@ -293,6 +296,7 @@ class CudaEngine final : public Engine {
   cudaStream_t stream_ = nullptr;
   cudaEvent_t start_ = nullptr;
   cudaEvent_t stop_ = nullptr;
+  cudaEvent_t stepped_ = nullptr;       // recorded after each step
   GenerationStats* h_stats_ = nullptr;  // mapped pinned: each step's statistics
   TaskEvaluator* evaluator_;            // null: the analytic task
   float* h_fitness_ = nullptr;          // pinned [offspring], with an evaluator

@@ -129,17 +129,15 @@ Expected<RunResult> run_job(const RunSetup& setup, RunHooks& hooks) {
 
     const sim::EpisodeStats before = walk ? walk->totals() : sim::EpisodeStats{};
     const Clock::time_point t0 = Clock::now();
-    EVO_RETURN_IF_ERROR(engine.ask());
-    const Clock::time_point t1 = Clock::now();
     EVO_RETURN_IF_ERROR(engine.evaluate());
-    const Clock::time_point t2 = Clock::now();
+    const Clock::time_point t1 = Clock::now();
     auto told = engine.tell();
     if (!told) return told.status();
     stats = *told;
 
     v1::GenerationReport report = make_report(stats);
-    report.set_es_seconds(std::chrono::duration<double>(t1 - t0).count() + seconds_since(t2));
-    report.set_evaluation_seconds(std::chrono::duration<double>(t2 - t1).count());
+    report.set_es_seconds(seconds_since(t1));
+    report.set_evaluation_seconds(std::chrono::duration<double>(t1 - t0).count());
     add_physics(report, before);
     EVO_RETURN_IF_ERROR(report_done(report));
     if (stats.generation % setup.checkpoint_every == 0 &&

@@ -5,8 +5,11 @@
 //   es_generation_bench [--sizes 100x512,1000x65536] [--json out.json] [--cpu-seconds 2]
 //                       [--mutation-rate 0.01] [--no-cpu] [--phases]
 //
-// --phases also times the two halves apart: ask() then a device synchronisation (breeding), and
-// tell() (replacement, statistics and their copy to the host, which synchronises).
+// A generation is one tell(): replacement and statistics (read on the host when the step ends),
+// then the next generation's selection and breeding, which the CUDA engine queues behind the
+// step; back to back, each tell() waits for the breeding before it, so the median is the
+// generation's time. --phases also times the step alone: a tell() after a device
+// synchronisation, and that synchronisation after it (the breeding).
 #include <cuda_runtime.h>
 
 #include <algorithm>
@@ -43,12 +46,12 @@ std::vector<Size> parse_sizes(const std::string& text) {
   return sizes;
 }
 
-// Median seconds of one ask + tell (the stats come back to the host each time).
+// Median seconds of one tell (the stats come back to the host each time).
 double time_generation(evo::es::Engine& e, int reps) {
   std::vector<double> t;
   for (int r = 0; r < reps; ++r) {
     const auto start = Clock::now();
-    if (!e.ask().is_ok() || !e.tell()) {
+    if (!e.tell()) {
       std::fprintf(stderr, "generation failed\n");
       std::exit(1);
     }
@@ -58,20 +61,22 @@ double time_generation(evo::es::Engine& e, int reps) {
   return t[t.size() / 2];
 }
 
-// Median seconds of ask() + a device synchronisation, and of tell(), timed apart.
+// Median seconds of tell() on an idle device (until the step's statistics are read), and of the
+// device synchronisation after it (the breeding queued behind the step), timed apart.
 std::pair<double, double> time_phases(evo::es::Engine& e, int reps) {
-  std::vector<double> ask, tell;
+  std::vector<double> step, breed;
   for (int r = 0; r < reps; ++r) {
+    if (cudaDeviceSynchronize() != cudaSuccess) std::exit(1);
     const auto start = Clock::now();
-    if (!e.ask().is_ok() || cudaDeviceSynchronize() != cudaSuccess) std::exit(1);
-    const auto asked = Clock::now();
     if (!e.tell()) std::exit(1);
-    ask.push_back(std::chrono::duration<double>(asked - start).count());
-    tell.push_back(std::chrono::duration<double>(Clock::now() - asked).count());
+    const auto stepped = Clock::now();
+    if (cudaDeviceSynchronize() != cudaSuccess) std::exit(1);
+    step.push_back(std::chrono::duration<double>(stepped - start).count());
+    breed.push_back(std::chrono::duration<double>(Clock::now() - stepped).count());
   }
-  std::sort(ask.begin(), ask.end());
-  std::sort(tell.begin(), tell.end());
-  return {ask[ask.size() / 2], tell[tell.size() / 2]};
+  std::sort(step.begin(), step.end());
+  std::sort(breed.begin(), breed.end());
+  return {step[step.size() / 2], breed[breed.size() / 2]};
 }
 
 std::unique_ptr<evo::es::Engine> started(const Size& s, evo::Backend backend, float mutation_rate,
@@ -139,8 +144,9 @@ int main(int argc, char** argv) {
     for (int w = 0; w < 3; ++w) (void)gpu->step();
     const double gpu_s = time_generation(*gpu, 50);
     if (phases) {
-      const auto [ask_s, tell_s] = time_phases(*gpu, 50);
-      std::printf("%7d %9d | phases: ask + sync %.1f us, tell %.1f us\n", s.mu, s.length, ask_s * 1e6, tell_s * 1e6);
+      const auto [step_s, breed_s] = time_phases(*gpu, 50);
+      std::printf("%7d %9d | phases: step %.1f us, then the breeding %.1f us\n", s.mu, s.length, step_s * 1e6,
+                  breed_s * 1e6);
     }
     const auto shape = gpu->launch_shape();
     gpu.reset();

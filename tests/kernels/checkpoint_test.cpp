@@ -186,8 +186,11 @@ TEST(Checkpoint, EveryFlippedByteIsRefusedNamingTheFile) {
   foreign[0] = 'X';
   EXPECT_NE(k.refusal(foreign).find("is not an evo checkpoint"), std::string::npos);
   std::string future = k.bytes;
-  future[8] = 2;
-  EXPECT_NE(k.refusal(future).find("format version 2"), std::string::npos);
+  future[8] = 3;
+  EXPECT_NE(k.refusal(future).find("format version 3"), std::string::npos);
+  std::string before_breeding_in_start = k.bytes;  // version 1 held the rows before breeding
+  before_breeding_in_start[8] = 1;
+  EXPECT_NE(k.refusal(before_breeding_in_start).find("format version 1"), std::string::npos);
 }
 
 TEST(Checkpoint, EveryTruncationIsRefused) {

@@ -106,18 +106,16 @@ TEST_F(CudaEngine, EveryPhaseIsBitIdenticalToTheCpuReference) {
   for (const Case& c : cases()) {
     auto [cpu, gpu] = started_on_both(c.spec);
     ASSERT_TRUE(cpu && gpu);
-    expect_same_snapshot(*cpu->snapshot(), *gpu->snapshot(), std::string(c.name) + " after init");
+    // start: init, evaluation, replacement, then generation 1's selection and breeding
+    expect_same_snapshot(*cpu->snapshot(), *gpu->snapshot(), std::string(c.name) + " after start");
     for (int g = 1; g <= 3; ++g) {
       const std::string at = std::string(c.name) + " generation " + std::to_string(g);
-      ASSERT_TRUE(cpu->ask().is_ok());
-      ASSERT_TRUE(gpu->ask().is_ok());
-      expect_same_snapshot(*cpu->snapshot(), *gpu->snapshot(), at + " after breeding");
       ASSERT_TRUE(cpu->evaluate().is_ok());
       ASSERT_TRUE(gpu->evaluate().is_ok());
       expect_same_snapshot(*cpu->snapshot(), *gpu->snapshot(), at + " after evaluation");
       ASSERT_TRUE(cpu->tell());
       ASSERT_TRUE(gpu->tell());
-      expect_same_snapshot(*cpu->snapshot(), *gpu->snapshot(), at + " after replacement");
+      expect_same_snapshot(*cpu->snapshot(), *gpu->snapshot(), at + " after replacement and breeding");
     }
   }
 }

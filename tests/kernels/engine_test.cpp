@@ -92,7 +92,6 @@ TEST(Engine, ElitesOfParentsPlusOffspringSurvive) {
   auto e = engine_or_die(spec, Backend::kCpu);
   ASSERT_TRUE(e->start());
   for (int g = 0; g < 30; ++g) {
-    ASSERT_TRUE(e->ask().is_ok());
     ASSERT_TRUE(e->evaluate().is_ok());
     const Snapshot pool = *e->snapshot();
     std::vector<float> all = pool.parent_fitness;
