@@ -152,12 +152,7 @@ class CudaEngine final : public Engine {
     EVO_RETURN_IF_ERROR(replace_cuda(c_, view_, replace_args(c_, 0), replace_, stream_));
     generation_ = 0;
     EVO_CUDA_RETURN_IF_ERROR(cudaEventRecord(stepped_, stream_));
-    if (shape_.breed_block == 0) {
-      // breeding is idempotent, so timing it on the real plan changes nothing
-      auto launch = [&](int block) { return breed_cuda(c_, view_, 1, stream_, block); };
-      EVO_RETURN_IF_ERROR(tune("breed block", kBreedCandidates, breed_cuda_max_block(), launch, shape_.breed_block));
-    }
-    EVO_RETURN_IF_ERROR(breed_cuda(c_, view_, 1, stream_, shape_.breed_block));
+    EVO_RETURN_IF_ERROR(breed(1));
     return fetch_stats();
   }
 
@@ -168,8 +163,7 @@ class CudaEngine final : public Engine {
         replace_cuda(c_, view_, replace_args(c_, static_cast<std::uint32_t>(generation_ + 1)), replace_, stream_));
     ++generation_;
     EVO_CUDA_RETURN_IF_ERROR(cudaEventRecord(stepped_, stream_));
-    EVO_RETURN_IF_ERROR(
-        breed_cuda(c_, view_, static_cast<std::uint32_t>(generation_ + 1), stream_, shape_.breed_block));
+    EVO_RETURN_IF_ERROR(breed(static_cast<std::uint32_t>(generation_ + 1)));
     return fetch_stats();
   }
 
@@ -215,6 +209,17 @@ class CudaEngine final : public Engine {
   }
 
  private:
+  // Breeds generation g's offspring, first timing the block shapes if none is chosen yet (an
+  // engine restored without start() has none). Breeding is idempotent, so timing it on the
+  // real plan changes nothing.
+  Status breed(std::uint32_t g) {
+    if (shape_.breed_block == 0) {
+      auto launch = [&](int block) { return breed_cuda(c_, view_, g, stream_, block); };
+      EVO_RETURN_IF_ERROR(tune("breed block", kBreedCandidates, breed_cuda_max_block(), launch, shape_.breed_block));
+    }
+    return breed_cuda(c_, view_, g, stream_, shape_.breed_block);
+  }
+
   Status evaluate_rows(int count) {
     const tasks::GenomeBatch batch{view_.genes, c_.row_stride, c_.length, view_.offspring_slot, count};
     if (evaluator_ != nullptr) return evaluate_with(batch);
