@@ -97,12 +97,32 @@ __device__ int block_partition_point(int n, Pred pred) {
   return lo;
 }
 
+// dst[i] = value(i) for i in [0, n), each thread with kScanItems loads in flight (a barrier
+// before anyone reads dst is the caller's).
+template <class T, class Value>
+__device__ void stage(T* dst, int n, Value value) {
+  for (int base = static_cast<int>(threadIdx.x); base < n; base += kScanChunk) {
+    T x[kScanItems];
+    EVO_UNROLL
+    for (int t = 0; t < kScanItems; ++t) {
+      const int i = base + t * kStepThreads;
+      if (i < n) x[t] = value(i);
+    }
+    EVO_UNROLL
+    for (int t = 0; t < kScanItems; ++t) {
+      const int i = base + t * kStepThreads;
+      if (i < n) dst[i] = x[t];
+    }
+  }
+}
+
 // Where the step reads and writes the ranked pool and its working arrays: shared memory in the
 // fused step, global memory (the view's arrays) in the step after a device sort.
 struct StepMemory {
   const std::uint32_t* key;   // [n] keys by rank
   const std::int32_t* entry;  // [n] pool entries by rank
   const float* fitness;       // [n] fitness by rank, or null: read through entry
+  const std::int32_t* slot;   // [n] rows by rank, or null: read through entry
   std::uint64_t* wheel;       // [n] the pool's, then the parents' roulette wheel
   std::int32_t* counts;       // [n] survivors per rank
   float* parent_fitness;      // [mu] the new parents' fitness, best first
@@ -141,7 +161,7 @@ __device__ void finish_step(const EsConstants& c, const PopulationView& v, const
                             const StepMemory& m, GenerationStats* host_stats) {
   const int tid = static_cast<int>(threadIdx.x);
   const int n = a.parents_in + a.offspring_in;
-  auto slot_of = [&](int e) { return pool_slot(v, a, e); };
+  auto slot_at = [&](int p) { return m.slot != nullptr ? m.slot[p] : pool_slot(v, a, m.entry[p]); };
   auto fitness_at = [&](int p) { return m.fitness != nullptr ? m.fitness[p] : pool_fitness(v, a, m.entry[p]); };
 
   // wheel over the ranked pool
@@ -165,7 +185,7 @@ __device__ void finish_step(const EsConstants& c, const PopulationView& v, const
   block_inclusive_scan<std::int32_t, ScanI32>(
       sh.scan.i32, 0, n, std::int32_t{0}, [&](int p) { return m.counts[p]; },
       [&](int p, std::int32_t end) {
-        seat_survivors(v, end, m.counts[p], slot_of(m.entry[p]), fitness_at(p),
+        seat_survivors(v, end, m.counts[p], slot_at(p), fitness_at(p),
                        m.parent_fitness != v.next_parent_fitness ? m.parent_fitness : nullptr);
       });
   __syncthreads();
@@ -174,7 +194,7 @@ __device__ void finish_step(const EsConstants& c, const PopulationView& v, const
   // champion, and the finite parents' sums in lane_sum order (warp 0)
   const int best_entry = m.entry[0];
   if (tid == 0 && n_finite > 0 && improves_champion(*v.champion, f_best)) {
-    *v.champion = {slot_of(best_entry), f_best, static_cast<std::int64_t>(a.generation)};
+    *v.champion = {slot_at(0), f_best, static_cast<std::int64_t>(a.generation)};
   }
   const int parents_finite = block_partition_point(c.mu, [&](int i) { return is_finite(parent_fitness[i]); });
   if (tid < kSumLanes) write_stats(a, v, parent_fitness, parents_finite, best_entry, *v.champion, host_stats);
@@ -224,7 +244,7 @@ __host__ __device__ inline std::uint32_t sort_width(int count) {
 // The fused step's shared memory, in bytes from its start (host and device compute the same).
 struct FusedLayout {
   std::uint32_t sort_items;  // sort_width(offspring_in): the bitonic sort's
-  std::uint32_t key, entry, fitness, counts, parent_fitness, slot_used, bytes;
+  std::uint32_t key, entry, fitness, slot, counts, parent_fitness, slot_used, bytes;
 };
 
 __host__ __device__ inline FusedLayout fused_layout(const EsConstants& c, const ReplaceArgs& a) {
@@ -235,9 +255,10 @@ __host__ __device__ inline FusedLayout fused_layout(const EsConstants& c, const 
   l.key = 8 * (n > l.sort_items ? n : l.sort_items);
   l.entry = l.key + 4 * n;
   l.fitness = l.entry + 4 * n;
-  l.counts = l.fitness + 4 * n;         // holds the offspring's fitness while ranking
+  l.slot = l.fitness + 4 * n;
+  l.counts = l.slot + 4 * n;            // holds the offspring's fitness while ranking
   l.parent_fitness = l.counts + 4 * n;  // holds the old parents' fitness while ranking
-  l.slot_used = l.parent_fitness + 4 * static_cast<std::uint32_t>(c.mu);
+  l.slot_used = l.parent_fitness + 4 * static_cast<std::uint32_t>(c.mu);  // holds the pool's rows while ranking
   l.bytes = l.slot_used + 4 * static_cast<std::uint32_t>(c.slots);
   return l;
 }
@@ -327,12 +348,15 @@ __global__ void __launch_bounds__(kStepThreads)
   auto* key = reinterpret_cast<std::uint32_t*>(s_step + l.key);
   auto* entry = reinterpret_cast<std::int32_t*>(s_step + l.entry);
   auto* fitness = reinterpret_cast<float*>(s_step + l.fitness);
-  // the pool's fitness by entry, while ranking, in arrays written only after it
+  auto* slot = reinterpret_cast<std::int32_t*>(s_step + l.slot);
+  // the pool's fitness and rows by entry, while ranking, in arrays written only after it
   auto* old_parent_fitness = reinterpret_cast<float*>(s_step + l.parent_fitness);
   auto* offspring_fitness = reinterpret_cast<float*>(s_step + l.counts);
+  auto* pool_row = reinterpret_cast<std::int32_t*>(s_step + l.slot_used);
 
-  for (int i = tid; i < a.parents_in; i += kStepThreads) old_parent_fitness[i] = v.parent_fitness[i];
-  for (int j = tid; j < a.offspring_in; j += kStepThreads) offspring_fitness[j] = v.offspring_fitness[j];
+  stage(old_parent_fitness, a.parents_in, [&](int i) { return v.parent_fitness[i]; });
+  stage(offspring_fitness, a.offspring_in, [&](int j) { return v.offspring_fitness[j]; });
+  stage(pool_row, a.parents_in + a.offspring_in, [&](int e) { return pool_slot(v, a, e); });
   sort_offspring(v, 0, a.offspring_in, sorted, static_cast<int>(l.sort_items));  // ends on a barrier
   merge_ranks<1>(
       a, sorted, static_cast<int>(l.sort_items), [&](int i) { return descending_key(old_parent_fitness[i]); }, tid,
@@ -341,12 +365,14 @@ __global__ void __launch_bounds__(kStepThreads)
         key[r] = k;
         entry[r] = e;
         fitness[r] = e < a.parents_in ? old_parent_fitness[e] : offspring_fitness[e - a.parents_in];
+        slot[r] = pool_row[e];
       });
   __syncthreads();
 
   const StepMemory m{key,
                      entry,
                      fitness,
+                     slot,
                      reinterpret_cast<std::uint64_t*>(s_step),
                      reinterpret_cast<std::int32_t*>(s_step + l.counts),
                      reinterpret_cast<float*>(s_step + l.parent_fitness),
@@ -396,11 +422,15 @@ struct GridTotals {
   std::int32_t* free_rows;      // [blocks]
 };
 
-// grid_step_kernel's dynamic shared memory: a sort chunk, then the parents' wheel
+// grid_step_kernel's dynamic shared memory: a sort chunk, then the sorted offspring and the
+// parents' keys (generation 0 ranks mu offspring and no parents, the later ones lambda and mu),
+// then the parents' wheel.
 __host__ __device__ inline std::size_t grid_shared_bytes(const EsConstants& c) {
-  const auto chunk = static_cast<std::size_t>(kGridSortChunk);
+  const std::size_t chunk = kGridSortChunk * sizeof(std::uint64_t);
   const auto mu = static_cast<std::size_t>(c.mu);
-  return (chunk > mu ? chunk : mu) * sizeof(std::uint64_t);
+  const std::size_t offspring = static_cast<std::size_t>(c.lambda > c.mu ? c.lambda : c.mu);
+  const std::size_t merge = offspring * sizeof(std::uint64_t) + mu * sizeof(std::uint32_t);
+  return chunk > merge ? chunk : merge;  // merge >= the wheel's mu x 8 bytes
 }
 
 // The whole step of a pool too large for fused_step_kernel, with at most
@@ -427,9 +457,9 @@ __global__ void __launch_bounds__(kStepThreads)
 
   // rank: blocks sort chunks of the offspring into v.prefix (the wheel's array, not written
   // until they are merged)
+  auto* sorted = reinterpret_cast<std::uint64_t*>(s_step);
   const int chunk_first = static_cast<int>(blockIdx.x) * kGridSortChunk;
   if (chunk_first < a.offspring_in) {
-    auto* sorted = reinterpret_cast<std::uint64_t*>(s_step);
     const int count = min(kGridSortChunk, a.offspring_in - chunk_first);
     sort_offspring(v, chunk_first, count, sorted, static_cast<int>(sort_width(count)));
     for (int t = tid; t < count; t += kStepThreads) v.prefix[chunk_first + t] = sorted[t];
@@ -437,8 +467,13 @@ __global__ void __launch_bounds__(kStepThreads)
   for (int p = first; p < n; p += step) v.counts[p] = p < a.elites ? 1 : 0;
   for (int r = first; r < c.slots; r += step) v.slot_used[r] = 0;
   grid.sync();
+  // every block merges from its own copy of the sorted chunks and the parents' keys
+  auto* parent_key = reinterpret_cast<std::uint32_t*>(s_step + sizeof(std::uint64_t) * a.offspring_in);
+  stage(sorted, a.offspring_in, [&](int t) { return v.prefix[t]; });
+  stage(parent_key, a.parents_in, [&](int i) { return descending_key(v.parent_fitness[i]); });
+  __syncthreads();
   merge_ranks<kMaxSortedChunks>(
-      a, v.prefix, kGridSortChunk, [&](int i) { return descending_key(v.parent_fitness[i]); }, first, step,
+      a, sorted, kGridSortChunk, [&](int i) { return parent_key[i]; }, first, step,
       [&](int r, std::uint32_t k, int e) {
         v.sorted_keys[r] = k;
         v.sorted_entries[r] = e;
@@ -506,7 +541,7 @@ __global__ void __launch_bounds__(kStepThreads)
       totals.free_rows);
   // the pairs, each block drawing on its own copy of the parents' wheel in shared memory
   auto* wheel = reinterpret_cast<std::uint64_t*>(s_step);
-  for (int i = tid; i < c.mu; i += kStepThreads) wheel[i] = v.prefix[i];
+  stage(wheel, c.mu, [&](int i) { return v.prefix[i]; });
   __syncthreads();
   PopulationView next = v;
   next.parent_slot = v.next_parent_slot;
@@ -518,7 +553,7 @@ __global__ void __launch_bounds__(kStepThreads)
   if (blockIdx.x == 0) {
     __syncthreads();
     auto* staged = reinterpret_cast<float*>(s_step);
-    for (int i = tid; i < c.mu; i += kStepThreads) staged[i] = parent_fitness[i];
+    stage(staged, c.mu, [&](int i) { return parent_fitness[i]; });
     __syncthreads();
     if (tid < kSumLanes) {
       if (tid == 0) *v.champion = next_champion;
@@ -533,9 +568,13 @@ __global__ void __launch_bounds__(kStepThreads)
 __global__ void __launch_bounds__(kStepThreads)
     step_kernel(EsConstants c, PopulationView v, ReplaceArgs a, bool shared_wheel, GenerationStats* host_stats) {
   __shared__ StepShared sh;
-  const StepMemory m{v.sorted_keys, v.sorted_entries,
-                     nullptr,       shared_wheel ? reinterpret_cast<std::uint64_t*>(s_step) : v.prefix,
-                     v.counts,      v.next_parent_fitness,
+  const StepMemory m{v.sorted_keys,
+                     v.sorted_entries,
+                     nullptr,
+                     nullptr,
+                     shared_wheel ? reinterpret_cast<std::uint64_t*>(s_step) : v.prefix,
+                     v.counts,
+                     v.next_parent_fitness,
                      v.slot_used};
   finish_step(c, v, a, sh, m, host_stats);
 }
