@@ -39,7 +39,7 @@ EVO_HD int count_below(int n, Get get, T x) {
 }
 
 // The most chunks of sorted offspring that merge_ranks searches.
-inline constexpr int kMaxSortedChunks = 8;
+inline constexpr int kMaxSortedChunks = 16;
 
 // How many of the `count` offspring sort values in `sorted`, in chunks of `chunk` each sorted on
 // its own (at most kChunks of them), are below x, leaving out chunk `skip` (none if it is -1):

@@ -28,7 +28,7 @@ constexpr int kFusedMaxPool = 2048;
 // a larger pool runs the step on a cooperative grid, whose blocks sort the offspring in chunks
 // of kGridSortChunk in shared memory (8 bytes each): up to kMaxSortedChunks chunks (and as many
 // parents, for generation 0), else the device sort
-constexpr int kGridSortChunk = 2048;
+constexpr int kGridSortChunk = 1024;
 // The offspring sort (sort_offspring) holds kSortItems consecutive values a thread in registers:
 // its stages of stride below kSortItems run in registers, those below kSortWarpSpan by warp
 // shuffles, and only the wider ones through shared memory, with a barrier each.
@@ -422,15 +422,11 @@ struct GridTotals {
   std::int32_t* free_rows;      // [blocks]
 };
 
-// grid_step_kernel's dynamic shared memory: a sort chunk, then the sorted offspring and the
-// parents' keys (generation 0 ranks mu offspring and no parents, the later ones lambda and mu),
-// then the parents' wheel.
+// grid_step_kernel's dynamic shared memory: a sort chunk, then the parents' wheel
 __host__ __device__ inline std::size_t grid_shared_bytes(const EsConstants& c) {
-  const std::size_t chunk = kGridSortChunk * sizeof(std::uint64_t);
+  const auto chunk = static_cast<std::size_t>(kGridSortChunk);
   const auto mu = static_cast<std::size_t>(c.mu);
-  const std::size_t offspring = static_cast<std::size_t>(c.lambda > c.mu ? c.lambda : c.mu);
-  const std::size_t merge = offspring * sizeof(std::uint64_t) + mu * sizeof(std::uint32_t);
-  return chunk > merge ? chunk : merge;  // merge >= the wheel's mu x 8 bytes
+  return (chunk > mu ? chunk : mu) * sizeof(std::uint64_t);
 }
 
 // The whole step of a pool too large for fused_step_kernel, with at most
@@ -467,13 +463,10 @@ __global__ void __launch_bounds__(kStepThreads)
   for (int p = first; p < n; p += step) v.counts[p] = p < a.elites ? 1 : 0;
   for (int r = first; r < c.slots; r += step) v.slot_used[r] = 0;
   grid.sync();
-  // every block merges from its own copy of the sorted chunks and the parents' keys
-  auto* parent_key = reinterpret_cast<std::uint32_t*>(s_step + sizeof(std::uint64_t) * a.offspring_in);
-  stage(sorted, a.offspring_in, [&](int t) { return v.prefix[t]; });
-  stage(parent_key, a.parents_in, [&](int i) { return descending_key(v.parent_fitness[i]); });
-  __syncthreads();
+  // entries dealt to the blocks in turn, so that every SM shares the searches
   merge_ranks<kMaxSortedChunks>(
-      a, sorted, kGridSortChunk, [&](int i) { return parent_key[i]; }, first, step,
+      a, v.prefix, kGridSortChunk, [&](int i) { return descending_key(v.parent_fitness[i]); },
+      tid * static_cast<int>(gridDim.x) + static_cast<int>(blockIdx.x), step,
       [&](int r, std::uint32_t k, int e) {
         v.sorted_keys[r] = k;
         v.sorted_entries[r] = e;
@@ -539,18 +532,22 @@ __global__ void __launch_bounds__(kStepThreads)
         if (!v.slot_used[r] && free_through <= c.lambda) v.offspring_slot[free_through - 1] = r;
       },
       totals.free_rows);
-  // the pairs, each block drawing on its own copy of the parents' wheel in shared memory
-  auto* wheel = reinterpret_cast<std::uint64_t*>(s_step);
-  stage(wheel, c.mu, [&](int i) { return v.prefix[i]; });
-  __syncthreads();
-  PopulationView next = v;
-  next.parent_slot = v.next_parent_slot;
-  for (int p = first; 2 * p < c.lambda; p += step) {
-    write_pair(c, next, plan_pair(c, a.generation + 1, p, wheel, parent_total), p);
+  // the pairs, on the first blocks, each drawing on its own copy of the parents' wheel in shared
+  // memory; meanwhile the last block writes the champion and statistics
+  if (static_cast<int>(blockIdx.x) * kStepThreads < (c.lambda + 1) / 2) {
+    auto* wheel = reinterpret_cast<std::uint64_t*>(s_step);
+    stage(wheel, c.mu, [&](int i) { return v.prefix[i]; });
+    __syncthreads();
+    PopulationView next = v;
+    next.parent_slot = v.next_parent_slot;
+    for (int p = first; 2 * p < c.lambda; p += step) {
+      write_pair(c, next, plan_pair(c, a.generation + 1, p, wheel, parent_total), p);
+    }
   }
 
-  // champion and statistics: block 0 stages the parents' fitness in shared memory for warp 0
-  if (blockIdx.x == 0) {
+  // champion and statistics: the last block stages the parents' fitness in shared memory for
+  // its warp 0 (after its pairs, if a grid this small has any there)
+  if (blockIdx.x == gridDim.x - 1) {
     __syncthreads();
     auto* staged = reinterpret_cast<float*>(s_step);
     stage(staged, c.mu, [&](int i) { return parent_fitness[i]; });

@@ -72,7 +72,7 @@ std::vector<Case> cases() {
     c.spec.es.crossover_rate = 0.0f;
     v.push_back(c);
   }
-  // the most offspring the grid sorts (8 chunks), and fewer parents than its blocks
+  // the most offspring the grid sorts (16 chunks), and fewer parents than its blocks
   v.push_back({"grid_most_chunks", make("rastrigin", 3, 5, 16384)});
   // past what the grid sorts: CUB's device sort, then one block
   v.push_back({"device_sorted_pool", make("rastrigin", 3, 5, 16400)});
