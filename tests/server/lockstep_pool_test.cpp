@@ -171,7 +171,8 @@ TEST_F(LockstepTest, AFailedLaunchEndsTheEvaluationAndThePoolGoesOn) {
 
 // the reference controller, its launches ending later on a thread of their own, as on a GPU: poll()
 // says false until then (so that the workers sleep on the odd phase and one of them polls); the
-// n-th poll can fail
+// n-th poll can fail. It counts the polls that found a launch still running, and the launches
+// still running.
 class LateController final : public ForwardingController {
  public:
   LateController(std::unique_ptr<control::ShardController> inner, int fail_poll_at)
@@ -181,9 +182,12 @@ class LateController final : public ForwardingController {
   Status launch(int shard, int first, int count) override {
     InFlight& f = shards_[static_cast<std::size_t>(shard)];
     const auto delay = std::chrono::microseconds((++f.launches * 7919 + shard * 31) % 700);
+    in_flight_.fetch_add(1);
     f.done = std::async(std::launch::async, [this, shard, first, count, delay] {
       std::this_thread::sleep_for(delay);
-      return inner_->launch(shard, first, count);
+      const Status s = inner_->launch(shard, first, count);
+      in_flight_.fetch_sub(1);
+      return s;
     });
     return Status::ok();
   }
@@ -191,7 +195,10 @@ class LateController final : public ForwardingController {
     if (polls_.fetch_add(1) + 1 == fail_poll_at_) return internal_error("injected poll failure");
     InFlight& f = shards_[static_cast<std::size_t>(shard)];
     if (!f.done.valid()) return true;
-    if (f.done.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return false;
+    if (f.done.wait_for(std::chrono::seconds(0)) != std::future_status::ready) {
+      late_polls_.fetch_add(1);
+      return false;
+    }
     EVO_RETURN_IF_ERROR(f.done.get());
     return true;
   }
@@ -199,7 +206,8 @@ class LateController final : public ForwardingController {
     InFlight& f = shards_[static_cast<std::size_t>(shard)];
     return f.done.valid() ? f.done.get() : Status::ok();
   }
-  int polls() const { return polls_.load(); }
+  int late_polls() const { return late_polls_.load(); }
+  int in_flight() const { return in_flight_.load(); }
 
  private:
   struct InFlight {
@@ -208,6 +216,8 @@ class LateController final : public ForwardingController {
   };
   int fail_poll_at_;
   std::atomic<int> polls_{0};
+  std::atomic<int> late_polls_{0};
+  std::atomic<int> in_flight_{0};
   std::vector<InFlight> shards_;
 };
 
@@ -228,7 +238,7 @@ TEST_F(LockstepTest, LateActionsGiveTheSameBitsAndAFailedPollEndsTheEvaluation) 
         EpisodeStats stats;
         const Status s = (*pool)->evaluate(late, batch(kGenomes, net_), walk_, fitness.data(), &stats);
         ASSERT_TRUE(s.is_ok()) << where << ": " << s.message();
-        EXPECT_GT(late.polls(), 0) << where;
+        EXPECT_GT(late.late_polls(), 0) << where << ": no poll found a launch still running";
         EXPECT_EQ(std::memcmp(fitness.data(), expect.data(), sizeof(float) * kGenomes), 0) << where;
         expect_same_episode_stats(stats, want, where);
 
@@ -238,6 +248,8 @@ TEST_F(LockstepTest, LateActionsGiveTheSameBitsAndAFailedPollEndsTheEvaluation) 
         const Status f = (*pool)->evaluate(failing, batch(kGenomes, net_), walk_, fitness.data(), nullptr);
         EXPECT_EQ(f.code(), StatusCode::kInternal) << where;
         EXPECT_NE(f.message().find("injected poll failure"), std::string::npos) << where << ": " << f.message();
+        // the launches the failure left in flight read the genomes: none may outlive the call
+        EXPECT_EQ(failing.in_flight(), 0) << where;
       }
     }
   }
