@@ -315,7 +315,8 @@ __device__ void sort_offspring(const PopulationView& v, int first, int count, st
       EVO_UNROLL
       for (int r = 0; r < kSortItems; ++r) {
         const std::uint64_t y = __shfl_xor_sync(0xFFFFFFFFu, x[r], lanes);
-        const bool keep_min = lower == (((base + r) & size) == 0);  // lower in an ascending run, or not in neither
+        // the lower of a pair in an ascending run keeps the min, the upper the max; reversed in a descending one
+        const bool keep_min = lower == (((base + r) & size) == 0);
         x[r] = keep_min == (x[r] < y) ? x[r] : y;
       }
     }
@@ -323,7 +324,6 @@ __device__ void sort_offspring(const PopulationView& v, int first, int count, st
     if (stride == 2) {
       order_pair(x[0], x[2], base, size);
       order_pair(x[1], x[3], base + 1, size);
-      stride = 1;
     }
     order_pair(x[0], x[1], base, size);
     order_pair(x[2], x[3], base + 2, size);
@@ -432,9 +432,9 @@ __host__ __device__ inline std::size_t grid_shared_bytes(const EsConstants& c) {
 // The whole step of a pool too large for fused_step_kernel, with at most
 // kMaxSortedChunks x kGridSortChunk offspring, over a cooperative grid of at most kStepThreads
 // blocks: the first blocks sort a chunk of the offspring each in shared memory
-// (sort_offspring), every phase after that runs on every block, and grid barriers part the
-// phases. The arrays are the view's, in global memory; the results are
-// finish_step's, bit for bit (integer sums and counts do not depend on their order, and the
+// (sort_offspring), every phase after that runs on every block (but the pairs, on the first
+// blocks, and the statistics, on the last one), and grid barriers part the phases. The arrays are the view's, in global
+// memory; the results are finish_step's, bit for bit (integer sums and counts do not depend on their order, and the
 // statistics' lane sums run on one warp as there).
 __global__ void __launch_bounds__(kStepThreads)
     grid_step_kernel(EsConstants c, PopulationView v, ReplaceArgs a, GridTotals totals, GenerationStats* host_stats) {
@@ -447,7 +447,7 @@ __global__ void __launch_bounds__(kStepThreads)
   const int first = static_cast<int>(blockIdx.x) * kStepThreads + tid;  // grid-stride loops
   const int step = static_cast<int>(gridDim.x) * kStepThreads;
   const int n = a.parents_in + a.offspring_in;
-  const Champion champion = *v.champion;  // block 0 replaces it at the end
+  const Champion champion = *v.champion;  // the last block replaces it at the end
   auto slot_of = [&](int e) { return pool_slot(v, a, e); };
   auto fitness_at = [&](int p) { return pool_fitness(v, a, v.sorted_entries[p]); };
 
@@ -503,7 +503,7 @@ __global__ void __launch_bounds__(kStepThreads)
   grid.sync();
   const float* parent_fitness = v.next_parent_fitness;
 
-  // the champion (every block knows it; block 0 stores it), the rows held, the parents' weights
+  // the champion (every block knows it; the last block stores it), the rows held, the parents' weights
   Champion next_champion = champion;
   if (n_finite > 0 && improves_champion(champion, f_best)) {
     next_champion = {slot_of(v.sorted_entries[0]), f_best, static_cast<std::int64_t>(a.generation)};
