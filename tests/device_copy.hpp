@@ -18,7 +18,8 @@ class DeviceCopy {
   ~DeviceCopy() { cudaFree(p_); }
   DeviceCopy(const DeviceCopy&) = delete;
   DeviceCopy& operator=(const DeviceCopy&) = delete;
-  T* get() const { return p_; }
+  T* get() { return p_; }
+  const T* get() const { return p_; }
   // the device array's values now
   std::vector<T> to_host() const {
     std::vector<T> host(size_);

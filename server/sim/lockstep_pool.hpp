@@ -127,7 +127,8 @@ class LockstepPool {
   alignas(64) std::atomic<int> next_robot_{0};  // the next robot a free slot takes (a line of its own)
 
   // per slot, reused across evaluations: its world (built by its worker), episode and robot
-  std::vector<std::optional<RobotWorld>> worlds_;
+  // (on the line after next_robot_'s: every control step reads them)
+  alignas(64) std::vector<std::optional<RobotWorld>> worlds_;
   std::vector<Episode> episodes_;
   std::vector<int> slot_robot_;  // -1: free
   // per robot

@@ -37,8 +37,8 @@ TEST(ElmanCuda, IsBitIdenticalToTheCpuReference) {
     const DeviceCopy<float> d_genes(genes);
     const DeviceCopy<std::int32_t> d_rows(rows);
     const DeviceCopy<float> d_x(x);
-    const DeviceCopy<float> d_context(context);
-    const DeviceCopy<float> d_y(y);
+    DeviceCopy<float> d_context(context);  // the kernel writes these two
+    DeviceCopy<float> d_y(y);
     // the last step has idle robots (every fifth) and fresh ones (every fourth)
     std::vector<std::int32_t> last_rows = rows;
     std::vector<std::uint8_t> fresh(static_cast<std::size_t>(c.robots), 0);

@@ -2,7 +2,6 @@
 // the CUDA shard controllers over several hidden sizes, shard and thread counts, walk and goal;
 // whole walk jobs on the CUDA engine (controllers on the GPU, or on the CPU with host copies of
 // the genomes) against the CPU engine. Skips (reported as skipped by ctest) without a device.
-#include <cuda_runtime.h>
 #include <gtest/gtest.h>
 
 #include <cmath>

@@ -35,8 +35,6 @@ inline std::vector<float> random_genomes(const ElmanShape& net, int n, float sca
   return g;
 }
 
-// ODE initialised, this thread's ThreadPhysics, and the humanoid; a test that provokes ODE
-// messages on purpose sets expected_messages_.
 // Two evaluations ran the same episodes: the same counts of episodes, falls, blow-ups and steps.
 inline void expect_same_episode_stats(const sim::EpisodeStats& got, const sim::EpisodeStats& want,
                                       const std::string& where) {
@@ -46,6 +44,8 @@ inline void expect_same_episode_stats(const sim::EpisodeStats& got, const sim::E
   EXPECT_EQ(got.steps, want.steps) << where;
 }
 
+// ODE initialised, this thread's ThreadPhysics, and the humanoid; a test that provokes ODE
+// messages on purpose sets expected_messages_.
 class PhysicsTest : public ::testing::Test {
  protected:
   void SetUp() override {
