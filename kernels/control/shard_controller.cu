@@ -1,5 +1,6 @@
-// The GPU shard controller: device genomes and contexts; sensors, tasks and actions in mapped
-// pinned host memory that the kernel reads and writes; a stream per shard.
+// The GPU shard controller: device genomes and contexts; sensors, actions, tasks and the rows and
+// fresh flags mapped from them in mapped pinned host memory, which the kernel reads and writes
+// (all but the tasks); a stream per shard.
 #include <cuda_runtime.h>
 
 #include <algorithm>

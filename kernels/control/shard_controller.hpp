@@ -42,7 +42,7 @@ class ShardController {
   // Shards that can be in flight at once (one stream each on the GPU).
   virtual int shards() const = 0;
   // Host arrays, slot-major, that the workers fill and read: [capacity x S], [capacity x A] and
-  // [capacity] (pinned memory on the GPU).
+  // [capacity] (mapped pinned memory on the GPU).
   virtual float* sensors() = 0;
   virtual float* actions() = 0;
   virtual SlotTask* tasks() = 0;
@@ -71,9 +71,10 @@ class ShardController {
 Expected<std::unique_ptr<ShardController>> make_host_shard_controller(const ElmanShape& shape, int capacity,
                                                                       int shards);
 
-// The GPU controller: device-resident genomes and contexts; sensors, tasks and actions in mapped
-// pinned host memory, read and written by the kernel itself (a launch is one kernel, no copies);
-// a stream per shard. Fails without a usable device, in a
+// The GPU controller: device-resident genomes and contexts; sensors, actions, tasks and the
+// genome rows and fresh flags mapped from them in mapped pinned host memory, the kernel reading
+// sensors, rows and flags and writing actions itself (a launch is one kernel, no copies); a
+// stream per shard. Fails without a usable device, in a
 // build without CUDA, or when inputs + hidden + 1 exceeds kMaxCudaHiddenRow (control/elman.hpp).
 Expected<std::unique_ptr<ShardController>> make_cuda_shard_controller(const ElmanShape& shape, int capacity,
                                                                       int shards);

@@ -19,7 +19,9 @@
 //    same actions) on the same threads: the fraction of the physics-only throughput the whole loop
 //    keeps, for each --loop-shards x --loop-slots (slots per worker). The same pool
 //    replaying the actions separates the loop's own cost (its atomics, one world per slot) from
-//    the controllers'. Both must give the CPU placement's fitness bits.
+//    the controllers'. Both must give the CPU placement's fitness bits. The physics only, the GPU loop
+//    and the replay loop run in rounds, one run of each per round, and their ratios are the medians
+//    of the rounds' ratios (the controllers inside the workers run before the rounds: unpaired).
 //
 // Exit status: 0 when every determinism and replay check passed, 1 when one failed, 2 on an error.
 #include <CLI/CLI.hpp>
@@ -986,7 +988,8 @@ int main(int argc, char** argv) {
         "slot, no Elman step); cpu ctrl = the Elman step inside the workers (3.'s own loop, one world per thread); "
         "physics = its recorded actions replayed there; x/ph = physics-only time / x's time (gpu and replay: the "
         "median over rounds that run the physics only, the gpu loop and the replay loop once each, so that the "
-        "machine's drift cancels); same bits: gpu and replay fitness = cpu fitness\n");
+        "machine's drift cancels; cpu: medians of runs taken before the rounds, not paired); same bits: gpu and replay "
+        "fitness = cpu fitness\n");
     out["gpu_loop"] = {{"threads", most}, {"population", loop_population}, {"rows", rows}};
   }
 
