@@ -22,7 +22,7 @@ namespace evo::es {
 namespace {
 
 constexpr int kDefaultBreedBlock = 256;
-constexpr int kBreedCandidates[] = {64, 128, 256, 512, 1024};
+constexpr int kBreedCandidates[] = {32, 64, 128, 256, 512, 1024};
 constexpr int kEvaluateCandidates[] = {1, 2, 4, 8, 16};
 constexpr int kTuneRepeats = 5;
 constexpr std::size_t kAlign = 256;

@@ -137,7 +137,7 @@ TEST_F(CudaEngine, HundredGenerationsAreBitIdenticalToTheCpuReference) {
 TEST_F(CudaEngine, LaunchShapesDoNotChangeResults) {
   JobSpec spec = make("rastrigin", 1025, 50, 51);
   spec.es.mutation_rate = 0.05f;
-  const LaunchShape shapes[] = {{64, 1}, {breed_cuda_max_block(), 16}, {256, 4}};
+  const LaunchShape shapes[] = {{32, 2}, {64, 1}, {breed_cuda_max_block(), 16}, {256, 4}};
   auto tuned = engine_or_die(spec, Backend::kCuda);
   ASSERT_TRUE(tuned->start());
   for (int g = 0; g < 20; ++g) ASSERT_TRUE(tuned->step());
