@@ -1,4 +1,4 @@
-// CUDA initialisation and breeding: one thread per quad (16 bytes) of a genome row.
+// CUDA initialisation (a thread per quad, 16 bytes, of a genome row) and breeding (kQuadsPerThread quads a thread).
 #include "es/breed.hpp"
 #include "gpu/check.cuh"
 
@@ -36,6 +36,63 @@ __device__ __forceinline__ Quad load_crossed(const float4* a, const float4* b, i
   Quad x;
   for (int t = 0; t < 4; ++t) x.v[t] = k0 + t < cut ? xa.v[t] : xb.v[t];
   return x;
+}
+
+// This lane's mutation mask (bit 4t + i: gene i of its quad t fires, as mutation_mask says),
+// its draws made by the whole warp: a draw per quad would run with every lane busy once per
+// quad, where most quads (96% at rate 0.01) have no gene that fires. For each t the warp holds
+// 32 consecutive quads from a multiple of 32, eight groups of quads_that_mutate, so lane l
+// draws group l % 8 of t = l / 8; then the warp numbers the quads that have a gene that fires
+// and lane e draws genes_that_mutate for quad e (then e + 32, ...), as warp_deviates does for
+// the deviates. One or two draws a lane where each quad drew one.
+__device__ unsigned warp_mutation_mask(const EsConstants& c, std::uint32_t g, int j, int q0, int step, int nq) {
+  const int lane = static_cast<int>(threadIdx.x) % 32;
+  const int warp_q0 = q0 - lane;
+  static_assert(kQuadsPerThread * 8 == 32, "a lane draws one group of four quads");
+  const int group = (warp_q0 + (lane / 8) * step) / 4 + lane % 8;
+  const unsigned group_bits = 4 * group < nq ? quads_that_mutate(c, g, j, group) : 0u;
+  unsigned mutating = 0;  // bit t: this lane's quad t has a gene that fires
+#pragma unroll
+  for (int t = 0; t < kQuadsPerThread; ++t) {
+    const unsigned bits = __shfl_sync(kFullWarp, group_bits, t * 8 + lane / 4);
+    if (q0 + t * step < nq && ((bits >> (lane % 4)) & 1u)) mutating |= 1u << t;
+  }
+  const int count = __popc(mutating);
+  int inclusive = count;
+  for (int d = 1; d < 32; d *= 2) {
+    const int up = __shfl_up_sync(kFullWarp, inclusive, d);
+    if (lane >= d) inclusive += up;
+  }
+  const int exclusive = inclusive - count;
+  const int total = __shfl_sync(kFullWarp, inclusive, 31);
+  unsigned mask = 0;
+  for (int base = 0; base < total; base += 32) {
+    // quad e = base + lane of the warp's numbering: its owner is the last lane whose first is <= e
+    const int e = base + lane;
+    int owner = 0;
+    for (int s = 16; s >= 1; s /= 2) {
+      const int probe = __shfl_sync(kFullWarp, exclusive, (owner + s) & 31);
+      if (owner + s < 32 && probe <= e) owner += s;
+    }
+    unsigned m = __shfl_sync(kFullWarp, mutating, owner);
+    const int rank = e - __shfl_sync(kFullWarp, exclusive, owner);
+    unsigned genes = 0;
+    if (e < total) {
+      for (int r = 0; r < rank; ++r) m &= m - 1;
+      const int t = __ffs(static_cast<int>(m)) - 1;
+      genes = genes_that_mutate(c, g, j, warp_q0 + owner + t * step);
+    }
+    // this lane's quads numbered in [base, base + 32) come from lanes (number - base)
+    unsigned mine = mutating;
+#pragma unroll
+    for (int r = 0; r < kQuadsPerThread; ++r) {
+      const int number = exclusive + r;
+      const unsigned from = __shfl_sync(kFullWarp, genes, (number - base) & 31);
+      if (r < count && number >= base && number < base + 32) mask |= from << (4 * (__ffs(static_cast<int>(mine)) - 1));
+      if (r < count) mine &= mine - 1;
+    }
+  }
+  return mask;
 }
 
 // Mutation deviates, computed by the whole warp: with rate 0.01 most warps hold a few
@@ -88,17 +145,12 @@ __global__ void __launch_bounds__(kMaxBreedBlock) breed_kernel(EsConstants c, Po
     const float4* b = reinterpret_cast<const float4*>(v.genes + static_cast<std::size_t>(v.plan_b[j]) * c.row_stride);
     float4* child = reinterpret_cast<float4*>(v.genes + static_cast<std::size_t>(v.offspring_slot[j]) * c.row_stride);
     Quad x[kQuadsPerThread];
-    unsigned mask = 0;
 #pragma unroll
     for (int t = 0; t < kQuadsPerThread; ++t) {
       const int q = q0 + t * step;
       if (q < nq) x[t] = load_crossed(a, b, q, cut);
     }
-#pragma unroll
-    for (int t = 0; t < kQuadsPerThread; ++t) {
-      const int q = q0 + t * step;
-      if (q < nq) mask |= mutation_mask(c, g, j, q) << (4 * t);
-    }
+    const unsigned mask = warp_mutation_mask(c, g, j, q0, step, nq);
     if (__any_sync(kFullWarp, mask != 0)) warp_deviates(c, g, j, q0, step, mask, deviates);
     float* mine = deviates + threadIdx.x * kGenesPerThread;
 #pragma unroll

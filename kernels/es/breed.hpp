@@ -3,7 +3,8 @@
 // Crossover and mutation are one operator here: both touch every gene of every child
 // once, so fusing them makes breeding a single pass over memory (read the parent's
 // gene, write the child's) instead of two. Work is split into quads of 4 genes, the
-// unit of a 16-byte load; the draws are keyed per gene, so the split changes nothing.
+// unit of a 16-byte load; the draws are keyed by gene position (a gene, its quad, its group
+// of four quads), never by thread, so the split changes nothing.
 #pragma once
 
 #include <cstdint>
@@ -55,16 +56,42 @@ EVO_HD_COLD float mutation_deviate(const EsConstants& c, std::uint32_t g, int j,
   return normal_draw(c.seed, g, static_cast<std::uint32_t>(j), static_cast<std::uint32_t>(k), Purpose::kMutateNormal);
 }
 
-// Which genes of quad q of offspring j mutate in generation g: bit t for gene 4q + t
-// (each fires with the mutation rate; padding past L never does).
-EVO_HD unsigned mutation_mask(const EsConstants& c, std::uint32_t g, int j, int q) {
-  const Draw gate =
-      philox_draw(c.seed, g, static_cast<std::uint32_t>(j), static_cast<std::uint32_t>(q), Purpose::kMutateGate);
+// Mutation draws, in two levels so that most genes cost no draw of their own: each gene fires
+// with the mutation rate p, independently, but one draw decides for a group of four quads (16
+// genes) which quads have any gene that fires (probability 1 - (1 - p)^4 each), and only such
+// a quad draws which of its genes do, the first that fires by its conditional probability and
+// the ones after it with p (population.hpp's thresholds). The result is the same distribution
+// as a draw per gene.
+
+// Bit k: whether quad 4m + k of offspring j has a gene that fires in generation g.
+EVO_HD unsigned quads_that_mutate(const EsConstants& c, std::uint32_t g, int j, int m) {
+  const Draw d =
+      philox_draw(c.seed, g, static_cast<std::uint32_t>(j), static_cast<std::uint32_t>(m), Purpose::kMutateGate);
+  unsigned bits = 0;
+  for (int k = 0; k < 4; ++k) {
+    if (d.w[k] < c.quad_mutation_threshold) bits |= 1u << k;
+  }
+  return bits;
+}
+
+// Bit t: whether gene 4q + t fires, for a quad q that has a gene that fires (padding past L
+// never does).
+EVO_HD unsigned genes_that_mutate(const EsConstants& c, std::uint32_t g, int j, int q) {
+  const Draw d =
+      philox_draw(c.seed, g, static_cast<std::uint32_t>(j), static_cast<std::uint32_t>(q), Purpose::kMutatePattern);
   unsigned mask = 0;
   for (int t = 0; t < 4; ++t) {
-    if (4 * q + t < c.length && gate.w[t] < c.mutation_threshold) mask |= 1u << t;
+    if (d.w[t] < (mask == 0 ? c.first_mutation_threshold[t] : c.mutation_threshold)) mask |= 1u << t;
+  }
+  for (int t = 0; t < 4; ++t) {
+    if (4 * q + t >= c.length) mask &= ~(1u << t);
   }
   return mask;
+}
+
+// Which genes of quad q of offspring j mutate in generation g: bit t for gene 4q + t.
+EVO_HD unsigned mutation_mask(const EsConstants& c, std::uint32_t g, int j, int q) {
+  return (quads_that_mutate(c, g, j, q / 4) >> (q % 4)) & 1u ? genes_that_mutate(c, g, j, q) : 0u;
 }
 
 // Sets the genes of quad q that lie past L (row padding) to 0.
@@ -74,10 +101,11 @@ EVO_HD void zero_padding(const EsConstants& c, int q, Quad& x) {
   }
 }
 
-// Mutates quad q of offspring j of generation g in place (the CPU path; the CUDA kernel
-// computes the same deviates cooperatively per warp and applies them the same way).
-EVO_HD void mutate_quad(const EsConstants& c, std::uint32_t g, int j, int q, Quad& x) {
-  const unsigned mask = mutation_mask(c, g, j, q);
+// Mutates quad q of offspring j of generation g in place, given whether it has a gene that
+// fires (quads_that_mutate): the CPU path; the CUDA kernel computes the same draws and deviates
+// cooperatively per warp and applies them the same way.
+EVO_HD void mutate_quad(const EsConstants& c, std::uint32_t g, int j, int q, bool mutates, Quad& x) {
+  const unsigned mask = mutates ? genes_that_mutate(c, g, j, q) : 0u;
   for (int t = 0; t < 4; ++t) {
     if (mask & (1u << t)) x.v[t] = apply_deviate(c, x.v[t], mutation_deviate(c, g, j, 4 * q + t));
   }

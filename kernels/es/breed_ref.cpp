@@ -23,13 +23,15 @@ void breed_ref(const EsConstants& c, PopulationView& v, std::uint32_t g, int thr
     const float* b = v.genes + static_cast<std::size_t>(v.plan_b[j]) * c.row_stride;
     const int cut = v.plan_cut[j];
     float* child = v.genes + static_cast<std::size_t>(v.offspring_slot[j]) * c.row_stride;
+    unsigned mutates = 0;  // quads_that_mutate of q's group
     for (int q = 0; q < nq; ++q) {
+      if (q % 4 == 0) mutates = quads_that_mutate(c, g, j, q / 4);
       Quad x;
       for (int t = 0; t < 4; ++t) {
         const int k = 4 * q + t;
         x.v[t] = k < cut ? a[k] : b[k];
       }
-      mutate_quad(c, g, j, q, x);
+      mutate_quad(c, g, j, q, ((mutates >> (q % 4)) & 1u) != 0, x);
       for (int t = 0; t < 4; ++t) child[4 * q + t] = x.v[t];
     }
   });

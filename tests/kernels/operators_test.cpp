@@ -206,6 +206,54 @@ TEST(Mutation, RateAndStepSizeFollowTheSpec) {
   EXPECT_NEAR(std::sqrt(sq / changed), 0.1, 4.5 * 0.1 / std::sqrt(2.0 * changed));
 }
 
+// The two-level draws (breed.hpp) give every gene its own Bernoulli(rate), independent of the
+// others: the 16 patterns of a quad by chi-square at rates where every pattern is common, and
+// at the default rate each position's rate and the quads with two or more; padding never fires.
+TEST(Mutation, GenesFireIndependentlyWithTheRate) {
+  for (const float rate : {0.01f, 0.2f, 0.5f, 0.9f}) {
+    JobSpec spec;
+    spec.dimensions = 4001;  // 1001 quads, the last with one gene and three of padding
+    spec.es.population = 10;
+    spec.es.offspring = rate < 0.1f ? 2000 : 200;
+    spec.es.mutation_rate = rate;
+    const EsConstants c = constants(spec);
+    const double p = static_cast<double>(c.mutation_threshold) / 4294967296.0;
+    std::vector<double> patterns(16, 0.0);
+    std::vector<double> at_position(4, 0.0);
+    double full_quads = 0.0;
+    const int last = c.length / 4;  // the quad with padding
+    for (int j = 0; j < c.lambda; ++j) {
+      for (int q = 0; q <= last; ++q) {
+        const unsigned mask = mutation_mask(c, 7, j, q);
+        if (q == last) {
+          ASSERT_EQ(mask & ~1u, 0u) << "padding of offspring " << j << " fired";
+          continue;
+        }
+        patterns[mask] += 1.0;
+        for (int t = 0; t < 4; ++t) at_position[static_cast<std::size_t>(t)] += (mask >> t) & 1u;
+        full_quads += 1.0;
+      }
+    }
+    for (int t = 0; t < 4; ++t) {
+      EXPECT_NEAR(at_position[static_cast<std::size_t>(t)], p * full_quads, binomial_band(full_quads, p))
+          << "rate " << rate << ", gene " << t << " of its quad";
+    }
+    std::vector<double> expected(16);
+    for (unsigned m = 0; m < 16; ++m)
+      expected[m] = full_quads * std::pow(p, __builtin_popcount(m)) * std::pow(1.0 - p, 4 - __builtin_popcount(m));
+    if (rate >= 0.1f) {
+      EXPECT_LT(chi_square(patterns, expected), chi_square_critical(15)) << "rate " << rate;
+    } else {
+      double two_or_more = 0.0;
+      for (unsigned m = 0; m < 16; ++m) {
+        if (__builtin_popcount(m) >= 2) two_or_more += patterns[m];
+      }
+      const double p2 = 1.0 - std::pow(1.0 - p, 4) - 4.0 * p * std::pow(1.0 - p, 3);
+      EXPECT_NEAR(two_or_more, p2 * full_quads, binomial_band(full_quads, p2)) << "rate " << rate;
+    }
+  }
+}
+
 TEST(Mutation, KeepsGenesWithinBounds) {
   JobSpec spec;
   spec.dimensions = 257;
