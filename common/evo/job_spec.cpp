@@ -1,5 +1,6 @@
 #include "evo/job_spec.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -19,9 +20,25 @@ Status out_of_range(const char* field, double value, const std::string& limit) {
   return invalid_argument(std::string(field) + " = " + str(value) + " is out of range: must be " + limit);
 }
 
+constexpr double kTwo32 = 4294967296.0;
+
 // the 32-bit threshold below which a uniform word fires with probability p in [0, 1]
-std::uint64_t probability_threshold(float p) {
-  return static_cast<std::uint64_t>(std::llround(static_cast<double>(p) * 4294967296.0));
+std::uint64_t probability_threshold(double p) {
+  return static_cast<std::uint64_t>(std::llround(std::clamp(p, 0.0, 1.0) * kTwo32));
+}
+
+// The two levels of mutation (JobModel) for the rate that m.mutation_threshold stands for.
+void set_quad_mutation_thresholds(JobModel& m) {
+  const double p = static_cast<double>(m.mutation_threshold) / kTwo32;
+  // the chance that some of n genes fires: 1 - (1 - p)^n, accurate for small p
+  const auto some_of = [&](int n) { return p >= 1.0 ? 1.0 : -std::expm1(n * std::log1p(-p)); };
+  m.quad_mutation_threshold = probability_threshold(some_of(4));
+  for (int t = 0; t < 4; ++t) {
+    // gene t fires given that genes before it did not and some of the 4 - t from it on does;
+    // the last one certainly
+    m.first_mutation_threshold[static_cast<std::size_t>(t)] =
+        p <= 0.0 ? 0 : (t == 3 ? probability_threshold(1.0) : probability_threshold(p / some_of(4 - t)));
+  }
 }
 
 // Controller weights start in [-1, 1] unless the spec says otherwise.
@@ -29,7 +46,7 @@ constexpr double kWalkWeightBound = 1.0;
 
 // Loads the robot and sizes the controller to it.
 Status compile_walk(const WalkSpec& w, bool goal, JobModel& m) {
-  auto robot = !w.robot_file.empty()   ? parse_robot(w.robot_file, "walk.robot_file")
+  auto robot = !w.robot_file.empty()    ? parse_robot(w.robot_file, "walk.robot_file")
                : is_robot_path(w.robot) ? load_robot(w.robot)
                                         : builtin_robot(w.robot);
   if (!robot) return robot.status();
@@ -140,6 +157,7 @@ Expected<JobModel> compile_job(const JobSpec& spec) {
   }
   m.crossover_threshold = probability_threshold(es.crossover_rate);
   m.mutation_threshold = probability_threshold(es.mutation_rate);
+  set_quad_mutation_thresholds(m);
   m.mutation_sigma = es.mutation_sigma;
   m.elite_count = static_cast<int>(std::floor(static_cast<double>(es.elite_fraction) * m.mu));
   m.shaping = es.shaping;

@@ -32,10 +32,7 @@ struct EsConstants {
   float mutation_sigma;
   std::uint64_t crossover_threshold;
   std::uint64_t mutation_threshold;
-  // mutation in two levels (breed.hpp): a quad of four genes mutates at all when its draw is
-  // below quad_mutation_threshold; then the first of its genes that fires, gene t, is drawn
-  // against first_mutation_threshold[t] (the rate given that none before it and some gene from
-  // it on fires), and the genes after it against mutation_threshold
+  // mutation in two levels (JobModel, breed.hpp)
   std::uint64_t quad_mutation_threshold;
   std::uint64_t first_mutation_threshold[4];
   Shaping shaping;
