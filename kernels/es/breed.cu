@@ -38,7 +38,7 @@ __device__ __forceinline__ Quad load_crossed(const float4* a, const float4* b, i
   return x;
 }
 
-// This lane's mutation mask (bit 4t + i: gene i of its quad t fires, as mutation_mask says),
+// This lane's mutation mask (bit 4t + i: gene i of its quad t fires, as in breed_ref),
 // its draws made by the whole warp: a draw per quad would run with every lane busy once per
 // quad, where most quads (96% at rate 0.01) have no gene that fires. For each t the warp holds
 // 32 consecutive quads from a multiple of 32, eight groups of quads_that_mutate, so lane l

@@ -89,11 +89,6 @@ EVO_HD unsigned genes_that_mutate(const EsConstants& c, std::uint32_t g, int j, 
   return mask;
 }
 
-// Which genes of quad q of offspring j mutate in generation g: bit t for gene 4q + t.
-EVO_HD unsigned mutation_mask(const EsConstants& c, std::uint32_t g, int j, int q) {
-  return (quads_that_mutate(c, g, j, q / 4) >> (q % 4)) & 1u ? genes_that_mutate(c, g, j, q) : 0u;
-}
-
 // Sets the genes of quad q that lie past L (row padding) to 0.
 EVO_HD void zero_padding(const EsConstants& c, int q, Quad& x) {
   for (int t = 0; t < 4; ++t) {

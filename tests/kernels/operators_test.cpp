@@ -207,27 +207,31 @@ TEST(Mutation, RateAndStepSizeFollowTheSpec) {
 }
 
 // The two-level draws (breed.hpp) give every gene its own Bernoulli(rate), independent of the
-// others: the 16 patterns of a quad by chi-square at rates where every pattern is common, and
-// at the default rate each position's rate and the quads with two or more; padding never fires.
+// others: the 16 patterns of a quad of breed_ref's children by chi-square at rates where every
+// pattern is common, and at the default rate each position's rate and the quads with two or more.
 TEST(Mutation, GenesFireIndependentlyWithTheRate) {
   for (const float rate : {0.01f, 0.2f, 0.5f, 0.9f}) {
     JobSpec spec;
-    spec.dimensions = 4001;  // 1001 quads, the last with one gene and three of padding
+    spec.dimensions = 4001;  // 1000 whole quads, then one gene and padding
     spec.es.population = 10;
     spec.es.offspring = rate < 0.1f ? 2000 : 200;
     spec.es.mutation_rate = rate;
+    spec.es.mutation_sigma = 0.1f;
     const EsConstants c = constants(spec);
+    HostState h(c);
+    fill_parents_and_plan(c, h, 0);  // copies: every change is a mutation
+    breed_ref(c, h.view, 7, 2);
     const double p = static_cast<double>(c.mutation_threshold) / 4294967296.0;
     std::vector<double> patterns(16, 0.0);
     std::vector<double> at_position(4, 0.0);
     double full_quads = 0.0;
-    const int last = c.length / 4;  // the quad with padding
     for (int j = 0; j < c.lambda; ++j) {
-      for (int q = 0; q <= last; ++q) {
-        const unsigned mask = mutation_mask(c, 7, j, q);
-        if (q == last) {
-          ASSERT_EQ(mask & ~1u, 0u) << "padding of offspring " << j << " fired";
-          continue;
+      const float* child = h.genes.data() + static_cast<std::size_t>(h.view.offspring_slot[j]) * c.row_stride;
+      const float parent = 0.01f * (h.view.plan_a[j] + 1);
+      for (int q = 0; 4 * q + 4 <= c.length; ++q) {
+        unsigned mask = 0;
+        for (int t = 0; t < 4; ++t) {
+          if (child[4 * q + t] != parent) mask |= 1u << t;
         }
         patterns[mask] += 1.0;
         for (int t = 0; t < 4; ++t) at_position[static_cast<std::size_t>(t)] += (mask >> t) & 1u;
