@@ -103,12 +103,12 @@ template <class T, class Value>
 __device__ void stage(T* dst, int n, Value value) {
   for (int base = static_cast<int>(threadIdx.x); base < n; base += kScanChunk) {
     T x[kScanItems];
-    EVO_UNROLL
+#pragma unroll
     for (int t = 0; t < kScanItems; ++t) {
       const int i = base + t * kStepThreads;
       if (i < n) x[t] = value(i);
     }
-    EVO_UNROLL
+#pragma unroll
     for (int t = 0; t < kScanItems; ++t) {
       const int i = base + t * kStepThreads;
       if (i < n) dst[i] = x[t];
@@ -282,7 +282,7 @@ __device__ void sort_offspring(const PopulationView& v, int first, int count, st
   const int base = tid * kSortItems;
   const bool holds = base < width;
   std::uint64_t x[kSortItems];
-  EVO_UNROLL
+#pragma unroll
   for (int r = 0; r < kSortItems; ++r) {
     const int t = base + r;
     x[r] =
@@ -292,7 +292,7 @@ __device__ void sort_offspring(const PopulationView& v, int first, int count, st
     int stride = size / 2;
     if (stride >= kSortWarpSpan) {  // the same for every thread: the barriers are uniform
       if (holds) {
-        EVO_UNROLL
+#pragma unroll
         for (int r = 0; r < kSortItems; ++r) sorted[base + r] = x[r];
       }
       __syncthreads();
@@ -304,7 +304,7 @@ __device__ void sort_offspring(const PopulationView& v, int first, int count, st
         __syncthreads();
       }
       if (holds) {
-        EVO_UNROLL
+#pragma unroll
         for (int r = 0; r < kSortItems; ++r) x[r] = sorted[base + r];
       }
     }
@@ -312,7 +312,7 @@ __device__ void sort_offspring(const PopulationView& v, int first, int count, st
     for (; stride >= kSortItems; stride /= 2) {
       const int lanes = stride / kSortItems;  // the partner's lane, xor
       const bool lower = (tid & lanes) == 0;
-      EVO_UNROLL
+#pragma unroll
       for (int r = 0; r < kSortItems; ++r) {
         const std::uint64_t y = __shfl_xor_sync(0xFFFFFFFFu, x[r], lanes);
         // the lower of a pair in an ascending run keeps the min, the upper the max; reversed in a descending one
@@ -329,7 +329,7 @@ __device__ void sort_offspring(const PopulationView& v, int first, int count, st
     order_pair(x[2], x[3], base + 2, size);
   }
   if (holds) {
-    EVO_UNROLL
+#pragma unroll
     for (int r = 0; r < kSortItems; ++r) sorted[base + r] = x[r];
   }
   __syncthreads();
@@ -448,7 +448,6 @@ __global__ void __launch_bounds__(kStepThreads)
   const int step = static_cast<int>(gridDim.x) * kStepThreads;
   const int n = a.parents_in + a.offspring_in;
   const Champion champion = *v.champion;  // the last block replaces it at the end
-  auto slot_of = [&](int e) { return pool_slot(v, a, e); };
   auto fitness_at = [&](int p) { return pool_fitness(v, a, v.sorted_entries[p]); };
 
   // rank: blocks sort chunks of the offspring into v.prefix (the wheel's array, not written
@@ -497,7 +496,7 @@ __global__ void __launch_bounds__(kStepThreads)
   tile_scan<std::int32_t, ScanI32>(
       sh.scan.i32, offset32, n, count,
       [&](int p, std::int32_t end) {
-        seat_survivors(v, end, v.counts[p], slot_of(v.sorted_entries[p]), fitness_at(p), nullptr);
+        seat_survivors(v, end, v.counts[p], pool_slot(v, a, v.sorted_entries[p]), fitness_at(p), nullptr);
       },
       totals.counts);
   grid.sync();
@@ -506,7 +505,7 @@ __global__ void __launch_bounds__(kStepThreads)
   // the champion (every block knows it; the last block stores it), the rows held, the parents' weights
   Champion next_champion = champion;
   if (n_finite > 0 && improves_champion(champion, f_best)) {
-    next_champion = {slot_of(v.sorted_entries[0]), f_best, static_cast<std::int64_t>(a.generation)};
+    next_champion = {pool_slot(v, a, v.sorted_entries[0]), f_best, static_cast<std::int64_t>(a.generation)};
   }
   for (int i = first; i < c.mu; i += step) v.slot_used[v.next_parent_slot[i]] = 1;
   if (first == 0 && next_champion.slot >= 0) v.slot_used[next_champion.slot] = 1;

@@ -17,12 +17,10 @@ ReplaceArgs replace_args(const EsConstants& c, std::uint32_t g) {
 
 void replace_ref(const EsConstants& c, PopulationView& v, const ReplaceArgs& a) {
   const int n = a.parents_in + a.offspring_in;
-  auto slot_of = [&](int e) { return pool_slot(v, a, e); };
-  auto fitness_of = [&](int e) { return pool_fitness(v, a, e); };
 
   // rank
   for (int e = 0; e < n; ++e) {
-    v.keys[e] = descending_key(fitness_of(e));
+    v.keys[e] = descending_key(pool_fitness(v, a, e));
     v.entries[e] = e;
   }
   std::copy(v.entries, v.entries + n, v.sorted_entries);
@@ -32,11 +30,11 @@ void replace_ref(const EsConstants& c, PopulationView& v, const ReplaceArgs& a) 
       static_cast<int>(std::lower_bound(v.sorted_keys, v.sorted_keys + n, kNonFiniteKey) - v.sorted_keys);
 
   // wheel over the pool
-  const float f_best = fitness_of(v.sorted_entries[0]);
-  const float f_worst = n_finite > 0 ? fitness_of(v.sorted_entries[n_finite - 1]) : f_best;
+  const float f_best = pool_fitness(v, a, v.sorted_entries[0]);
+  const float f_worst = n_finite > 0 ? pool_fitness(v, a, v.sorted_entries[n_finite - 1]) : f_best;
   std::uint64_t total = 0;
   for (int p = 0; p < n; ++p) {
-    total += shaped_weight(c.shaping, fitness_of(v.sorted_entries[p]), p, n_finite, f_best, f_worst);
+    total += shaped_weight(c.shaping, pool_fitness(v, a, v.sorted_entries[p]), p, n_finite, f_best, f_worst);
     v.prefix[p] = total;
   }
 
@@ -50,8 +48,8 @@ void replace_ref(const EsConstants& c, PopulationView& v, const ReplaceArgs& a) 
   int out = 0;
   for (int p = 0; p < n; ++p) {
     for (int t = 0; t < v.counts[p]; ++t, ++out) {
-      v.next_parent_slot[out] = slot_of(v.sorted_entries[p]);
-      v.next_parent_fitness[out] = fitness_of(v.sorted_entries[p]);
+      v.next_parent_slot[out] = pool_slot(v, a, v.sorted_entries[p]);
+      v.next_parent_fitness[out] = pool_fitness(v, a, v.sorted_entries[p]);
     }
   }
   std::swap(v.parent_slot, v.next_parent_slot);
@@ -59,7 +57,7 @@ void replace_ref(const EsConstants& c, PopulationView& v, const ReplaceArgs& a) 
 
   // champion and statistics
   if (n_finite > 0 && improves_champion(*v.champion, f_best)) {
-    *v.champion = {slot_of(v.sorted_entries[0]), f_best, static_cast<std::int64_t>(a.generation)};
+    *v.champion = {pool_slot(v, a, v.sorted_entries[0]), f_best, static_cast<std::int64_t>(a.generation)};
   }
   const int parents_finite =
       static_cast<int>(std::find_if(v.parent_fitness, v.parent_fitness + c.mu, [](float f) { return !is_finite(f); }) -
