@@ -130,20 +130,30 @@ class ForwardingController : public control::ShardController {
   std::unique_ptr<control::ShardController> inner_;
 };
 
+// Counts calls, which may come from different workers, and says when the n-th comes (never for
+// n = 0): the call the test controllers below fail.
+class NthCall {
+ public:
+  explicit NthCall(int n) : n_(n) {}
+  bool now() { return calls_.fetch_add(1) + 1 == n_; }
+
+ private:
+  int n_;
+  std::atomic<int> calls_{0};
+};
+
 // the reference controller, failing its n-th launch
 class FailingController final : public ForwardingController {
  public:
   FailingController(std::unique_ptr<control::ShardController> inner, int fail_at)
-      : ForwardingController(std::move(inner)), fail_at_(fail_at) {}
+      : ForwardingController(std::move(inner)), failing_launch_(fail_at) {}
   Status launch(int shard, int first, int count) override {
-    // launches come from different workers
-    if (launches_.fetch_add(1) + 1 == fail_at_) return internal_error("injected launch failure");
+    if (failing_launch_.now()) return internal_error("injected launch failure");
     return inner_->launch(shard, first, count);
   }
 
  private:
-  int fail_at_;
-  std::atomic<int> launches_{0};
+  NthCall failing_launch_;
 };
 
 // a controller that fails mid-episode ends the evaluation with its error; the pool then
@@ -177,7 +187,7 @@ class LateController final : public ForwardingController {
  public:
   LateController(std::unique_ptr<control::ShardController> inner, int fail_poll_at)
       : ForwardingController(std::move(inner)),
-        fail_poll_at_(fail_poll_at),
+        failing_poll_(fail_poll_at),
         shards_(static_cast<std::size_t>(inner_->shards())) {}
   Status launch(int shard, int first, int count) override {
     InFlight& f = shards_[static_cast<std::size_t>(shard)];
@@ -192,7 +202,7 @@ class LateController final : public ForwardingController {
     return Status::ok();
   }
   Expected<bool> poll(int shard) override {
-    if (polls_.fetch_add(1) + 1 == fail_poll_at_) return internal_error("injected poll failure");
+    if (failing_poll_.now()) return internal_error("injected poll failure");
     InFlight& f = shards_[static_cast<std::size_t>(shard)];
     if (!f.done.valid()) return true;
     if (f.done.wait_for(std::chrono::seconds(0)) != std::future_status::ready) {
@@ -214,8 +224,7 @@ class LateController final : public ForwardingController {
     int launches = 0;
     std::future<Status> done;  // valid while a launch is pending
   };
-  int fail_poll_at_;
-  std::atomic<int> polls_{0};
+  NthCall failing_poll_;
   std::atomic<int> late_polls_{0};
   std::atomic<int> in_flight_{0};
   std::vector<InFlight> shards_;
