@@ -177,17 +177,17 @@ double median(std::vector<double> v) {
 struct PoolRun {
   int threads = 0;
   int episodes = 0;
-  double wall_s = 0.0;            // median over the repeats
   std::vector<double> walls;      // every repeat's wall time, s
   bool repeats_identical = true;  // every repeat gave the first one's fitness bits and steps
   EpisodeStats stats;
   std::vector<float> fitness;
-  double steps_per_s() const { return wall_s > 0.0 ? static_cast<double>(stats.steps) / wall_s : 0.0; }
+  double wall_s() const { return median(walls); }  // over the repeats
+  double steps_per_s() const { return wall_s() > 0.0 ? static_cast<double>(stats.steps) / wall_s() : 0.0; }
   double mean_steps() const { return stats.episodes ? static_cast<double>(stats.steps) / stats.episodes : 0.0; }
 };
 
 // Times one call of evaluate(fitness, stats), which fills both, into r: its wall time joins the
-// others and their median; the first call's fitness and stats are kept, and whether every call
+// others; the first call's fitness and stats are kept, and whether every call
 // gave their bits and steps. Returns the call's wall time.
 template <class Evaluate>
 double time_once(int count, PoolRun& r, Evaluate evaluate) {
@@ -203,7 +203,6 @@ double time_once(int count, PoolRun& r, Evaluate evaluate) {
     r.repeats_identical = false;
   }
   r.walls.push_back(wall);
-  r.wall_s = median(r.walls);
   return wall;
 }
 
@@ -231,7 +230,7 @@ json stats_json(const EpisodeStats& s) {
 }
 
 json pool_json(const PoolRun& r) {
-  return {{"threads", r.threads},        {"episodes", r.episodes},         {"wall_s", r.wall_s},
+  return {{"threads", r.threads},        {"episodes", r.episodes},         {"wall_s", r.wall_s()},
           {"walls_s", r.walls},          {"steps_per_s", r.steps_per_s()}, {"repeats_identical", r.repeats_identical},
           {"stats", stats_json(r.stats)}};
 }
@@ -247,8 +246,7 @@ struct OwnEpisode {
 };
 
 struct OwnRun {
-  double wall_s = 0.0;
-  std::vector<double> walls;
+  std::vector<double> walls;  // every repeat's wall time, s
   bool repeats_identical = true;
   std::int64_t steps = 0;
   std::vector<OwnEpisode> episodes;
@@ -257,7 +255,8 @@ struct OwnRun {
     for (const OwnEpisode& e : episodes) f.push_back(e.fitness);
     return f;
   }
-  double steps_per_s() const { return wall_s > 0.0 ? static_cast<double>(steps) / wall_s : 0.0; }
+  double wall_s() const { return median(walls); }  // over the repeats
+  double steps_per_s() const { return wall_s() > 0.0 ? static_cast<double>(steps) / wall_s() : 0.0; }
 };
 
 // Runs `count` episodes on `threads` threads of the bench's own. record (not null): the walk
@@ -338,7 +337,7 @@ OwnRun own_run(const RobotModel& model, const PhysicsParams& params, int threads
   const auto t0 = Clock::now();
   go.count_down();
   for (std::thread& t : pool) t.join();
-  run.wall_s = seconds_since(t0);
+  run.walls = {seconds_since(t0)};
   run.steps = steps.load();
   for (const std::string& e : errors) {
     if (!e.empty()) fail("own worker: " + e);
@@ -346,18 +345,17 @@ OwnRun own_run(const RobotModel& model, const PhysicsParams& params, int threads
   return run;
 }
 
-// Adds a repeat to `into` (empty: it becomes the first): its wall time joins the others and their
-// median; repeats_identical stays true while every repeat matches the first.
+// Adds a repeat to `into` (empty: it becomes the first): its wall time joins the others;
+// repeats_identical stays true while every repeat matches the first.
 void add_own_run(OwnRun& into, const OwnRun& again) {
   if (into.walls.empty()) {
     into = again;
-  } else {
-    const std::vector<float> f = again.fitness();
-    const std::vector<float> f0 = into.fitness();
-    if (!same_bits(f.data(), f0.data(), f.size()) || again.steps != into.steps) into.repeats_identical = false;
+    return;
   }
-  into.walls.push_back(again.wall_s);
-  into.wall_s = median(into.walls);
+  const std::vector<float> f = again.fitness();
+  const std::vector<float> f0 = into.fitness();
+  if (!same_bits(f.data(), f0.data(), f.size()) || again.steps != into.steps) into.repeats_identical = false;
+  into.walls.insert(into.walls.end(), again.walls.begin(), again.walls.end());
 }
 
 // own_run `repeats` times (only the first records).
@@ -714,12 +712,12 @@ int main(int argc, char** argv) {
       const double eff = base_per_thread > 0.0 ? per_thread / base_per_thread : 0.0;
       const double fell = static_cast<double>(r.stats.falls) / std::max<std::int64_t>(1, r.stats.episodes);
       std::printf("%7d %9d %12lld %10.2f %13.0f %11.0f %9.1f%% %8.0f %6.1f%% %9lld  %s %s\n", r.threads, r.episodes,
-                  static_cast<long long>(r.stats.steps), r.wall_s, r.steps_per_s(), per_thread, 100.0 * eff,
+                  static_cast<long long>(r.stats.steps), r.wall_s(), r.steps_per_s(), per_thread, 100.0 * eff,
                   r.mean_steps(), 100.0 * fell, static_cast<long long>(r.stats.blow_ups),
                   hex(hash_bits(r.fitness.data(), r.fitness.size())).c_str(), identical ? "yes" : "NO");
       rows.push_back({{"threads", r.threads},
                       {"episodes", r.episodes},
-                      {"wall_s", r.wall_s},
+                      {"wall_s", r.wall_s()},
                       {"walls_s", r.walls},
                       {"repeats_identical", r.repeats_identical},
                       {"steps_per_s", r.steps_per_s()},
@@ -850,8 +848,8 @@ int main(int argc, char** argv) {
       const bool replay_same =
           same_bits(f_phys.data(), f_full.data(), f_full.size()) && phys.steps == full.steps && phys.repeats_identical;
       all_ok = all_ok && own_is_pool && replay_same;
-      const double share_own = full.wall_s > 0.0 ? 1.0 - phys.wall_s / full.wall_s : 0.0;
-      const double share_pool = pool.wall_s > 0.0 ? 1.0 - phys.wall_s / pool.wall_s : 0.0;
+      const double share_own = full.wall_s() > 0.0 ? 1.0 - phys.wall_s() / full.wall_s() : 0.0;
+      const double share_pool = pool.wall_s() > 0.0 ? 1.0 - phys.wall_s() / pool.wall_s() : 0.0;
       const double e_us = elman_us(g, S, 20000);
       // the single-thread estimate: one Elman step per control_every physics steps at the physics-only rate per thread
       const double phys_us_per_step = phys.steps_per_s() > 0.0 ? most * 1e6 / phys.steps_per_s() : 0.0;
@@ -867,18 +865,18 @@ int main(int argc, char** argv) {
                       {"mean_episode_steps", pool.mean_steps()},
                       {"pool", pool_json(pool)},
                       {"own_end_to_end",
-                       {{"wall_s", full.wall_s},
+                       {{"wall_s", full.wall_s()},
                         {"walls_s", full.walls},
                         {"steps_per_s", full.steps_per_s()},
                         {"steps", full.steps}}},
                       {"physics_only",
-                       {{"wall_s", phys.wall_s},
+                       {{"wall_s", phys.wall_s()},
                         {"walls_s", phys.walls},
                         {"steps_per_s", phys.steps_per_s()},
                         {"steps", phys.steps}}},
                       {"controller_share_own", share_own},
                       {"controller_share_pool", share_pool},
-                      {"end_to_end_over_physics_only_time", phys.wall_s > 0.0 ? full.wall_s / phys.wall_s : 0.0},
+                      {"end_to_end_over_physics_only_time", phys.wall_s() > 0.0 ? full.wall_s() / phys.wall_s() : 0.0},
                       {"elman_us_per_call_1_thread", e_us},
                       {"controller_share_estimate", est},
                       {"own_loop_matches_pool", own_is_pool},
@@ -918,8 +916,8 @@ int main(int argc, char** argv) {
       std::vector<std::vector<float>> actions;
       const OwnRun cpu = own_runs(repeats, model, defaults, most, g, loop_population, walk, &actions, nullptr);
       const std::vector<float> f_cpu = cpu.fitness();
-      const auto timing = [](double wall, const std::vector<double>& walls, double rate) {
-        return json{{"wall_s", wall}, {"walls_s", walls}, {"steps_per_s", rate}};
+      const auto timing = [](const auto& run) {
+        return json{{"wall_s", run.wall_s()}, {"walls_s", run.walls}, {"steps_per_s", run.steps_per_s()}};
       };
       for (int shards : shard_counts) {
         for (int per_worker : slot_counts) {
@@ -941,8 +939,8 @@ int main(int argc, char** argv) {
           for (int k = 0; k < repeats; ++k) {
             const OwnRun p = own_run(model, defaults, most, g, loop_population, walk, nullptr, &actions);
             add_own_run(phys, p);
-            if (gpu) gpu_of_phys.push_back(p.wall_s / gpu->time_one());
-            replay_of_phys.push_back(p.wall_s / replay.time_one());
+            if (gpu) gpu_of_phys.push_back(p.wall_s() / gpu->time_one());
+            replay_of_phys.push_back(p.wall_s() / replay.time_one());
           }
           const PoolRun& replay_runs = replay.runs;
           const bool gpu_same = !gpu || (same_bits(gpu->runs.fitness.data(), f_cpu.data(), f_cpu.size()) &&
@@ -951,7 +949,7 @@ int main(int argc, char** argv) {
                             replay_runs.stats.steps == cpu.steps && replay_runs.repeats_identical &&
                             phys.steps == cpu.steps && phys.repeats_identical;
           all_ok = all_ok && same;
-          const double cpu_of_phys = phys.wall_s / cpu.wall_s;
+          const double cpu_of_phys = phys.wall_s() / cpu.wall_s();
           std::printf("%6d %6d %5d %9.0f | %12.0f %12.0f %12.0f %12.0f | %7.1f%% %7.1f%% %7.1f%%  same bits %s\n", h,
                       shards, per_worker, static_cast<double>(cpu.steps) / loop_population,
                       gpu ? gpu->runs.steps_per_s() : 0.0, replay_runs.steps_per_s(), cpu.steps_per_s(),
@@ -963,15 +961,15 @@ int main(int argc, char** argv) {
                       {"shards", shards},
                       {"slots_per_worker", per_worker},
                       {"steps", cpu.steps},
-                      {"replay_loop", timing(replay_runs.wall_s, replay_runs.walls, replay_runs.steps_per_s())},
-                      {"cpu_controllers", timing(cpu.wall_s, cpu.walls, cpu.steps_per_s())},
-                      {"physics_only", timing(phys.wall_s, phys.walls, phys.steps_per_s())},
+                      {"replay_loop", timing(replay_runs)},
+                      {"cpu_controllers", timing(cpu)},
+                      {"physics_only", timing(phys)},
                       {"replay_loop_of_physics_only", median(replay_of_phys)},
                       {"replay_loop_of_physics_only_by_round", replay_of_phys},
                       {"cpu_controllers_of_physics_only", cpu_of_phys},
                       {"same_bits", same}};
           if (gpu) {
-            row["gpu_loop"] = timing(gpu->runs.wall_s, gpu->runs.walls, gpu->runs.steps_per_s());
+            row["gpu_loop"] = timing(gpu->runs);
             row["gpu_loop_of_physics_only"] = median(gpu_of_phys);
             row["gpu_loop_of_physics_only_by_round"] = gpu_of_phys;
             row["gpu_controller_seconds"] = gpu->runs.stats.controller_seconds;
