@@ -38,6 +38,38 @@ __device__ __forceinline__ Quad load_crossed(const float4* a, const float4* b, i
   return x;
 }
 
+// The warp's numbering of its lanes' items, an item being a set bit of a lane's mask: lane by
+// lane, in bit order within a lane. `first` is this lane's first number.
+struct WarpNumbering {
+  int first, total;
+};
+__device__ __forceinline__ WarpNumbering number_items(int count) {
+  const int lane = static_cast<int>(threadIdx.x) % 32;
+  int inclusive = count;
+  for (int d = 1; d < 32; d *= 2) {
+    const int up = __shfl_up_sync(kFullWarp, inclusive, d);
+    if (lane >= d) inclusive += up;
+  }
+  return {inclusive - count, __shfl_sync(kFullWarp, inclusive, 31)};
+}
+
+// The lane holding item e of the numbering: the last lane whose first number is <= e. Every lane
+// calls it (it shuffles).
+__device__ __forceinline__ int item_owner(const WarpNumbering& n, int e) {
+  int owner = 0;
+  for (int s = 16; s >= 1; s /= 2) {
+    const int probe = __shfl_sync(kFullWarp, n.first, (owner + s) & 31);
+    if (owner + s < 32 && probe <= e) owner += s;
+  }
+  return owner;
+}
+
+// The position of set bit `rank` (from the lowest) of m.
+__device__ __forceinline__ int nth_set_bit(unsigned m, int rank) {
+  for (int r = 0; r < rank; ++r) m &= m - 1;
+  return __ffs(static_cast<int>(m)) - 1;
+}
+
 // This lane's mutation mask (bit 4t + i: gene i of its quad t fires, as in breed_ref),
 // its draws made by the whole warp: a draw per quad would run with every lane busy once per
 // quad, where most quads (96% at rate 0.01) have no gene that fires. For each t the warp holds
@@ -58,35 +90,20 @@ __device__ unsigned warp_mutation_mask(const EsConstants& c, std::uint32_t g, in
     if (q0 + t * step < nq && ((bits >> (lane % 4)) & 1u)) mutating |= 1u << t;
   }
   const int count = __popc(mutating);
-  int inclusive = count;
-  for (int d = 1; d < 32; d *= 2) {
-    const int up = __shfl_up_sync(kFullWarp, inclusive, d);
-    if (lane >= d) inclusive += up;
-  }
-  const int exclusive = inclusive - count;
-  const int total = __shfl_sync(kFullWarp, inclusive, 31);
+  const WarpNumbering n = number_items(count);
   unsigned mask = 0;
-  for (int base = 0; base < total; base += 32) {
-    // quad e = base + lane of the warp's numbering: its owner is the last lane whose first is <= e
-    const int e = base + lane;
-    int owner = 0;
-    for (int s = 16; s >= 1; s /= 2) {
-      const int probe = __shfl_sync(kFullWarp, exclusive, (owner + s) & 31);
-      if (owner + s < 32 && probe <= e) owner += s;
-    }
-    unsigned m = __shfl_sync(kFullWarp, mutating, owner);
-    const int rank = e - __shfl_sync(kFullWarp, exclusive, owner);
+  for (int base = 0; base < n.total; base += 32) {
+    const int e = base + lane;  // quad e of the warp's numbering
+    const int owner = item_owner(n, e);
+    const unsigned m = __shfl_sync(kFullWarp, mutating, owner);
+    const int rank = e - __shfl_sync(kFullWarp, n.first, owner);
     unsigned genes = 0;
-    if (e < total) {
-      for (int r = 0; r < rank; ++r) m &= m - 1;
-      const int t = __ffs(static_cast<int>(m)) - 1;
-      genes = genes_that_mutate(c, g, j, warp_q0 + owner + t * step);
-    }
+    if (e < n.total) genes = genes_that_mutate(c, g, j, warp_q0 + owner + nth_set_bit(m, rank) * step);
     // this lane's quads numbered in [base, base + 32) come from lanes (number - base)
     unsigned mine = mutating;
 #pragma unroll
     for (int r = 0; r < kQuadsPerThread; ++r) {
-      const int number = exclusive + r;
+      const int number = n.first + r;
       const unsigned from = __shfl_sync(kFullWarp, genes, (number - base) & 31);
       if (r < count && number >= base && number < base + 32) mask |= from << (4 * (__ffs(static_cast<int>(mine)) - 1));
       if (r < count) mine &= mine - 1;
@@ -103,28 +120,15 @@ __device__ unsigned warp_mutation_mask(const EsConstants& c, std::uint32_t g, in
 __device__ void warp_deviates(const EsConstants& c, std::uint32_t g, int j, int q0, int step, unsigned mask,
                               float* deviates) {
   const int lane = static_cast<int>(threadIdx.x) % 32;
-  const int count = __popc(mask);
-  int inclusive = count;
-  for (int d = 1; d < 32; d *= 2) {
-    const int up = __shfl_up_sync(kFullWarp, inclusive, d);
-    if (lane >= d) inclusive += up;
-  }
-  const int exclusive = inclusive - count;
-  const int total = __shfl_sync(kFullWarp, inclusive, 31);
+  const WarpNumbering n = number_items(__popc(mask));
   const int warp_first = static_cast<int>(threadIdx.x) - lane;
-  for (int base = 0; base < total; base += 32) {
-    const int e = base + lane;
-    // owner: the last lane whose first event is <= e
-    int owner = 0;
-    for (int s = 16; s >= 1; s /= 2) {
-      const int probe = __shfl_sync(kFullWarp, exclusive, (owner + s) & 31);
-      if (owner + s < 32 && probe <= e) owner += s;
-    }
-    unsigned m = __shfl_sync(kFullWarp, mask, owner);
-    const int rank = e - __shfl_sync(kFullWarp, exclusive, owner);
-    if (e < total) {
-      for (int r = 0; r < rank; ++r) m &= m - 1;
-      const int bit = __ffs(static_cast<int>(m)) - 1;
+  for (int base = 0; base < n.total; base += 32) {
+    const int e = base + lane;  // event e of the warp's numbering
+    const int owner = item_owner(n, e);
+    const unsigned m = __shfl_sync(kFullWarp, mask, owner);
+    const int rank = e - __shfl_sync(kFullWarp, n.first, owner);
+    if (e < n.total) {
+      const int bit = nth_set_bit(m, rank);
       const int q = q0 + (owner - lane) + (bit / 4) * step;  // the owner's quad, not ours
       deviates[(warp_first + owner) * kGenesPerThread + bit] = mutation_deviate(c, g, j, 4 * q + bit % 4);
     }
