@@ -47,6 +47,11 @@ inline constexpr int kMaxSortedChunks = 16;
 template <int kChunks>
 EVO_HD int count_below_chunks(const std::uint64_t* sorted, int count, int chunk, std::uint64_t x, int skip) {
   static_assert(kChunks >= 1 && kChunks <= kMaxSortedChunks);
+  if constexpr (kChunks == 1) {  // a plain binary search: the lockstep bookkeeping buys nothing
+    if (skip == 0) return 0;
+    return count_below<false>(
+        count < chunk ? count : chunk, [&](int i) { return sorted[i]; }, x);
+  }
   int lo[kChunks];
   int len[kChunks];
   EVO_UNROLL
