@@ -27,18 +27,11 @@ std::uint64_t probability_threshold(double p) {
   return static_cast<std::uint64_t>(std::llround(std::clamp(p, 0.0, 1.0) * kTwo32));
 }
 
-// The two levels of mutation (JobModel) for the rate that m.mutation_threshold stands for.
-void set_quad_mutation_thresholds(JobModel& m) {
+// The geometric gaps' scale (JobModel) for the rate that m.mutation_threshold stands for: 1 / ln(1 - p),
+// -0 for p = 1 (every gap 0), and 0 for p = 0, where no gap is drawn.
+void set_mutation_gap_scale(JobModel& m) {
   const double p = static_cast<double>(m.mutation_threshold) / kTwo32;
-  // the chance that some of n genes fires: 1 - (1 - p)^n, accurate for small p
-  const auto some_of = [&](int n) { return p >= 1.0 ? 1.0 : -std::expm1(n * std::log1p(-p)); };
-  m.quad_mutation_threshold = probability_threshold(some_of(4));
-  for (int t = 0; t < 4; ++t) {
-    // gene t fires given that genes before it did not and some of the 4 - t from it on does;
-    // the last one certainly
-    m.first_mutation_threshold[static_cast<std::size_t>(t)] =
-        p <= 0.0 ? 0 : (t == 3 ? probability_threshold(1.0) : probability_threshold(p / some_of(4 - t)));
-  }
+  m.mutation_gap_scale = p <= 0.0 ? 0.0f : static_cast<float>(1.0 / std::log1p(-p));
 }
 
 // Controller weights start in [-1, 1] unless the spec says otherwise.
@@ -157,7 +150,7 @@ Expected<JobModel> compile_job(const JobSpec& spec) {
   }
   m.crossover_threshold = probability_threshold(es.crossover_rate);
   m.mutation_threshold = probability_threshold(es.mutation_rate);
-  set_quad_mutation_thresholds(m);
+  set_mutation_gap_scale(m);
   m.mutation_sigma = es.mutation_sigma;
   m.elite_count = static_cast<int>(std::floor(static_cast<double>(es.elite_fraction) * m.mu));
   m.shaping = es.shaping;

@@ -4,7 +4,6 @@
 // JobModel and may assume its fields are in range (MuJoCo's spec -> model split).
 #pragma once
 
-#include <array>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -152,12 +151,9 @@ struct JobModel {
   float mutation_sigma;
   std::uint64_t crossover_threshold;  // a pair recombines when its 32-bit draw is below this
   std::uint64_t mutation_threshold;   // a gene mutates when its 32-bit draw is below this
-  // mutation in two levels (kernels/es/breed.hpp), with the same rate: a quad of four genes
-  // mutates at all when its draw is below quad_mutation_threshold; then the first of its genes
-  // that fires, gene t, is drawn against first_mutation_threshold[t] (the rate given that none
-  // before it and some gene from it on fires), and the genes after it against mutation_threshold
-  std::uint64_t quad_mutation_threshold;
-  std::array<std::uint64_t, 4> first_mutation_threshold;
+  // the same rate p as the geometric gaps between genes that fire (kernels/es/breed.hpp):
+  // 1 / ln(1 - p), for p > 0
+  float mutation_gap_scale;
   Shaping shaping;
   std::int64_t generations;
   std::optional<float> target_fitness;

@@ -16,15 +16,14 @@ namespace evo {
 
 // What a draw is for; part of the counter, so no two operators ever share a draw.
 enum class Purpose : std::uint32_t {
-  kInitUniform = 1,    // who = individual, index = gene / 4
-  kInitNormal = 2,     // who = individual, index = gene
-  kSelect = 3,         // who = offspring pair, index 0: both parents
-  kCrossover = 4,      // who = offspring pair, index 0: gate and cut point
-  kMutateGate = 5,     // who = offspring, index = gene / 16: which of its four quads mutate at all
-  kMutateNormal = 6,   // who = offspring, index = gene
-  kReplace = 7,        // who = roulette draw of the replacement, index 0
-  kGoal = 8,           // who = trial, index 0: the goal task's destination (generation 0)
-  kMutatePattern = 9,  // who = offspring, index = gene / 4: which genes of a quad that mutates
+  kInitUniform = 1,   // who = individual, index = gene / 4
+  kInitNormal = 2,    // who = individual, index = gene
+  kSelect = 3,        // who = offspring pair, index 0: both parents
+  kCrossover = 4,     // who = offspring pair, index 0: gate and cut point
+  kMutateGap = 5,     // who = offspring, index = gene / 512, attempt = event: genes skipped before it
+  kMutateNormal = 6,  // who = offspring, index = gene
+  kReplace = 7,       // who = roulette draw of the replacement, index 0
+  kGoal = 8,          // who = trial, index 0: the goal task's destination (generation 0)
 };
 
 // Four 32-bit words: the draw at (seed; generation, who, index, purpose + attempt).

@@ -1,4 +1,8 @@
-// CUDA initialisation (a thread per quad, 16 bytes, of a genome row) and breeding (kQuadsPerThread quads a thread).
+// CUDA initialisation (a thread per quad, 16 bytes, of a genome row) and breeding (a warp per mutation segment).
+#include <cstdint>
+#include <limits>
+#include <string>
+
 #include "es/breed.hpp"
 #include "gpu/check.cuh"
 
@@ -20,10 +24,13 @@ __global__ void init_kernel(EsConstants c, PopulationView v) {
   }
 }
 
-// Each thread breeds kQuadsPerThread quads of one child, blockDim apart (coalesced), and
-// issues all their loads before any arithmetic so that several are in flight.
+// Each warp breeds one mutation segment (kMutationSegment genes, 128 quads) of one child, a
+// lane kQuadsPerThread quads 32 apart (coalesced), and issues all their loads before any
+// arithmetic so that several are in flight. A block's warps take consecutive segments.
 constexpr int kQuadsPerThread = 4;
-constexpr int kGenesPerThread = 4 * kQuadsPerThread;  // bits of a thread's mutation mask
+constexpr int kGenesPerThread = 4 * kQuadsPerThread;  // bits of a lane's mutation mask
+constexpr int kQuadsPerWarp = 32 * kQuadsPerThread;
+static_assert(4 * kQuadsPerWarp == kMutationSegment, "a warp holds one mutation segment");
 constexpr int kMaxBreedBlock = 512;
 constexpr unsigned kFullWarp = 0xFFFFFFFFu;
 
@@ -38,145 +45,82 @@ __device__ __forceinline__ Quad load_crossed(const float4* a, const float4* b, i
   return x;
 }
 
-// The warp's numbering of its lanes' items, an item being a set bit of a lane's mask: lane by
-// lane, in bit order within a lane. `first` is this lane's first number.
-struct WarpNumbering {
-  int first, total;
-};
-__device__ __forceinline__ WarpNumbering number_items(int count) {
+// This lane's mutation mask for segment s of offspring j (bit 4t + i: gene i of its quad t
+// fires), and the deviates of its genes that fire in its slots of `deviates`. The warp draws
+// the segment's events as for_each_mutation does, 32 at a time: lane l draws the gap of event
+// base + l, a warp scan of the gaps places the events, and the lane of an event that falls in
+// the segment computes its deviate and leaves it, with its bit in `masks`, for the lane that
+// owns the gene. At rate 0.01 a segment has about five events, so one round does.
+__device__ unsigned warp_mutation(const EsConstants& c, std::uint32_t g, int j, int s, float* deviates,
+                                  unsigned* masks) {
+  const int genes = segment_genes(c, s);
+  if (c.mutation_threshold == 0) return 0;
   const int lane = static_cast<int>(threadIdx.x) % 32;
-  int inclusive = count;
-  for (int d = 1; d < 32; d *= 2) {
-    const int up = __shfl_up_sync(kFullWarp, inclusive, d);
-    if (lane >= d) inclusive += up;
-  }
-  return {inclusive - count, __shfl_sync(kFullWarp, inclusive, 31)};
-}
-
-// The lane holding item e of the numbering: the last lane whose first number is <= e. Every lane
-// calls it (it shuffles).
-__device__ __forceinline__ int item_owner(const WarpNumbering& n, int e) {
-  int owner = 0;
-  for (int s = 16; s >= 1; s /= 2) {
-    const int probe = __shfl_sync(kFullWarp, n.first, (owner + s) & 31);
-    if (owner + s < 32 && probe <= e) owner += s;
-  }
-  return owner;
-}
-
-// The position of set bit `rank` (from the lowest) of m.
-__device__ __forceinline__ int nth_set_bit(unsigned m, int rank) {
-  for (int r = 0; r < rank; ++r) m &= m - 1;
-  return __ffs(static_cast<int>(m)) - 1;
-}
-
-// This lane's mutation mask (bit 4t + i: gene i of its quad t fires, as in breed_ref),
-// its draws made by the whole warp: a draw per quad would run with every lane busy once per
-// quad, where most quads (96% at rate 0.01) have no gene that fires. For each t the warp holds
-// 32 consecutive quads from a multiple of 32, eight groups of quads_that_mutate, so lane l
-// draws group l % 8 of t = l / 8; then the warp numbers the quads that have a gene that fires
-// and lane e draws genes_that_mutate for quad e (then e + 32, ...), as warp_deviates does for
-// the deviates. One or two draws a lane where each quad drew one.
-__device__ unsigned warp_mutation_mask(const EsConstants& c, std::uint32_t g, int j, int q0, int step, int nq) {
-  const int lane = static_cast<int>(threadIdx.x) % 32;
-  const int warp_q0 = q0 - lane;
-  static_assert(kQuadsPerThread * 8 == 32, "a lane draws one group of four quads");
-  const int group = (warp_q0 + (lane / 8) * step) / 4 + lane % 8;
-  const unsigned group_bits = 4 * group < nq ? quads_that_mutate(c, g, j, group) : 0u;
-  unsigned mutating = 0;  // bit t: this lane's quad t has a gene that fires
-#pragma unroll
-  for (int t = 0; t < kQuadsPerThread; ++t) {
-    const unsigned bits = __shfl_sync(kFullWarp, group_bits, t * 8 + lane / 4);
-    if (q0 + t * step < nq && ((bits >> (lane % 4)) & 1u)) mutating |= 1u << t;
-  }
-  const int count = __popc(mutating);
-  const WarpNumbering n = number_items(count);
-  unsigned mask = 0;
-  for (int base = 0; base < n.total; base += 32) {
-    const int e = base + lane;  // quad e of the warp's numbering
-    const int owner = item_owner(n, e);
-    const unsigned m = __shfl_sync(kFullWarp, mutating, owner);
-    const int rank = e - __shfl_sync(kFullWarp, n.first, owner);
-    unsigned genes = 0;
-    if (e < n.total) genes = genes_that_mutate(c, g, j, warp_q0 + owner + nth_set_bit(m, rank) * step);
-    // this lane's quads numbered in [base, base + 32) come from lanes (number - base)
-    unsigned mine = mutating;
-#pragma unroll
-    for (int r = 0; r < kQuadsPerThread; ++r) {
-      const int number = n.first + r;
-      const unsigned from = __shfl_sync(kFullWarp, genes, (number - base) & 31);
-      if (r < count && number >= base && number < base + 32) mask |= from << (4 * (__ffs(static_cast<int>(mine)) - 1));
-      if (r < count) mine &= mine - 1;
-    }
-  }
-  return mask;
-}
-
-// Mutation deviates, computed by the whole warp: with rate 0.01 most warps hold a few
-// mutated genes among their 512, and computing each deviate where its gene lives would
-// run the polar method once per gene position with the other lanes idle. Instead the
-// warp numbers its events, lane l computes event l (then l + 32, ...), and writes the
-// deviate to its owner's slot in shared memory; owners apply them from there.
-__device__ void warp_deviates(const EsConstants& c, std::uint32_t g, int j, int q0, int step, unsigned mask,
-                              float* deviates) {
-  const int lane = static_cast<int>(threadIdx.x) % 32;
-  const WarpNumbering n = number_items(__popc(mask));
   const int warp_first = static_cast<int>(threadIdx.x) - lane;
-  for (int base = 0; base < n.total; base += 32) {
-    const int e = base + lane;  // event e of the warp's numbering
-    const int owner = item_owner(n, e);
-    const unsigned m = __shfl_sync(kFullWarp, mask, owner);
-    const int rank = e - __shfl_sync(kFullWarp, n.first, owner);
-    if (e < n.total) {
-      const int bit = nth_set_bit(m, rank);
-      const int q = q0 + (owner - lane) + (bit / 4) * step;  // the owner's quad, not ours
-      deviates[(warp_first + owner) * kGenesPerThread + bit] = mutation_deviate(c, g, j, 4 * q + bit % 4);
+  masks[threadIdx.x] = 0;
+  __syncwarp();
+  int last = -1;  // the segment's position of the last event placed
+  for (int base = 0; last < genes; base += 32) {
+    int at = mutation_gap(c, g, j, s, base + lane, genes) + 1;
+    for (int d = 1; d < 32; d *= 2) {
+      const int up = __shfl_up_sync(kFullWarp, at, d);
+      if (lane >= d) at += up;
     }
+    at += last;
+    if (at < genes) {
+      const int quad = at / 4;
+      const int owner = warp_first + quad % 32;
+      const int bit = 4 * (quad / 32) + at % 4;
+      deviates[owner * kGenesPerThread + bit] = mutation_deviate(c, g, j, s * kMutationSegment + at);
+      atomicOr(&masks[owner], 1u << bit);
+    }
+    last = __shfl_sync(kFullWarp, at, 31);
   }
   __syncwarp();
+  return masks[threadIdx.x];
 }
 
 __global__ void __launch_bounds__(kMaxBreedBlock) breed_kernel(EsConstants c, PopulationView v, std::uint32_t g) {
-  extern __shared__ float deviates[];  // [blockDim.x x kGenesPerThread]
+  extern __shared__ float deviates[];  // [blockDim.x x kGenesPerThread], then masks [blockDim.x]
+  auto* masks = reinterpret_cast<unsigned*>(deviates + blockDim.x * kGenesPerThread);
   const int nq = quads_per_row(c);
-  const int q0 = static_cast<int>(blockIdx.x * blockDim.x * kQuadsPerThread + threadIdx.x);
-  const int step = static_cast<int>(blockDim.x);
-  // whole warps stay to the end: the deviate exchange needs every lane
-  if (__all_sync(kFullWarp, q0 >= nq)) return;
-  for (int j = static_cast<int>(blockIdx.y); j < c.lambda; j += static_cast<int>(gridDim.y)) {
-    const int cut = v.plan_cut[j];
-    const float4* a = reinterpret_cast<const float4*>(v.genes + static_cast<std::size_t>(v.plan_a[j]) * c.row_stride);
-    const float4* b = reinterpret_cast<const float4*>(v.genes + static_cast<std::size_t>(v.plan_b[j]) * c.row_stride);
-    float4* child = reinterpret_cast<float4*>(v.genes + static_cast<std::size_t>(v.offspring_slot[j]) * c.row_stride);
-    Quad x[kQuadsPerThread];
+  const int segments = (nq + kQuadsPerWarp - 1) / kQuadsPerWarp;
+  const int lane = static_cast<int>(threadIdx.x) % 32;
+  // the warp's child and segment (breed_cuda launches a warp for each); the whole warp leaves or stays
+  const int w = static_cast<int>(blockIdx.x * (blockDim.x / 32) + threadIdx.x / 32);
+  if (w >= c.lambda * segments) return;
+  const int j = w / segments;
+  const int s = w % segments;
+  const int q0 = s * kQuadsPerWarp + lane;
+  const int cut = v.plan_cut[j];
+  const float4* a = reinterpret_cast<const float4*>(v.genes + static_cast<std::size_t>(v.plan_a[j]) * c.row_stride);
+  const float4* b = reinterpret_cast<const float4*>(v.genes + static_cast<std::size_t>(v.plan_b[j]) * c.row_stride);
+  float4* child = reinterpret_cast<float4*>(v.genes + static_cast<std::size_t>(v.offspring_slot[j]) * c.row_stride);
+  Quad x[kQuadsPerThread];
 #pragma unroll
-    for (int t = 0; t < kQuadsPerThread; ++t) {
-      const int q = q0 + t * step;
-      if (q < nq) x[t] = load_crossed(a, b, q, cut);
+  for (int t = 0; t < kQuadsPerThread; ++t) {
+    const int q = q0 + 32 * t;
+    if (q < nq) x[t] = load_crossed(a, b, q, cut);
+  }
+  const unsigned mask = warp_mutation(c, g, j, s, deviates, masks);
+  const float* mine = deviates + threadIdx.x * kGenesPerThread;
+#pragma unroll
+  for (int t = 0; t < kQuadsPerThread; ++t) {
+    const int q = q0 + 32 * t;
+    if (q >= nq) continue;
+#pragma unroll
+    for (int i = 0; i < 4; ++i) {
+      if (mask & (1u << (4 * t + i))) x[t].v[i] = apply_deviate(c, x[t].v[i], mine[4 * t + i]);
     }
-    const unsigned mask = warp_mutation_mask(c, g, j, q0, step, nq);
-    if (__any_sync(kFullWarp, mask != 0)) warp_deviates(c, g, j, q0, step, mask, deviates);
-    float* mine = deviates + threadIdx.x * kGenesPerThread;
-#pragma unroll
-    for (int t = 0; t < kQuadsPerThread; ++t) {
-      const int q = q0 + t * step;
-      if (q >= nq) continue;
-#pragma unroll
-      for (int i = 0; i < 4; ++i) {
-        if (mask & (1u << (4 * t + i))) x[t].v[i] = apply_deviate(c, x[t].v[i], mine[4 * t + i]);
-      }
-      zero_padding(c, q, x[t]);
-      child[q] = to_float4(x[t]);
-    }
-    __syncwarp();  // the deviate slots are reused by the next child
+    zero_padding(c, q, x[t]);
+    child[q] = to_float4(x[t]);
   }
 }
 
-dim3 row_grid(const EsConstants& c, int rows, int block, int quads_per_thread) {
-  const int nq = quads_per_row(c);
-  const int per_block = block * quads_per_thread;
-  return dim3(static_cast<unsigned>((nq + per_block - 1) / per_block),
-              static_cast<unsigned>(rows < kMaxGridY ? rows : kMaxGridY));
+// init_kernel's grid for `block` threads: the quads of a row across, the rows down.
+dim3 init_grid(const EsConstants& c, int block) {
+  return dim3(static_cast<unsigned>((quads_per_row(c) + block - 1) / block),
+              static_cast<unsigned>(c.mu < kMaxGridY ? c.mu : kMaxGridY));
 }
 
 }  // namespace
@@ -188,13 +132,21 @@ int breed_cuda_max_block() {
 }
 
 Status init_population_cuda(const EsConstants& c, PopulationView& v, gpu::Stream stream, int block) {
-  init_kernel<<<row_grid(c, c.mu, block, 1), block, 0, stream>>>(c, v);
+  init_kernel<<<init_grid(c, block), block, 0, stream>>>(c, v);
   return gpu::launch_status("init_kernel");
 }
 
 Status breed_cuda(const EsConstants& c, PopulationView& v, std::uint32_t g, gpu::Stream stream, int block) {
-  const std::size_t shared = static_cast<std::size_t>(block) * kGenesPerThread * sizeof(float);
-  breed_kernel<<<row_grid(c, c.lambda, block, kQuadsPerThread), block, shared, stream>>>(c, v, g);
+  const std::size_t shared = static_cast<std::size_t>(block) * (kGenesPerThread + 1) * sizeof(float);
+  const std::int64_t segments = (quads_per_row(c) + kQuadsPerWarp - 1) / kQuadsPerWarp;
+  const std::int64_t warps = c.lambda * segments;  // a warp each
+  if (warps > std::numeric_limits<int>::max()) {
+    return invalid_argument("offspring x genome segments = " + std::to_string(warps) +
+                            " is out of range for the CUDA breeding: must be at most " +
+                            std::to_string(std::numeric_limits<int>::max()));
+  }
+  const std::int64_t per_block = block / 32;
+  breed_kernel<<<static_cast<unsigned>((warps + per_block - 1) / per_block), block, shared, stream>>>(c, v, g);
   return gpu::launch_status("breed_kernel");
 }
 

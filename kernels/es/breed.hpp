@@ -56,37 +56,41 @@ EVO_HD_COLD float mutation_deviate(const EsConstants& c, std::uint32_t g, int j,
   return normal_draw(c.seed, g, static_cast<std::uint32_t>(j), static_cast<std::uint32_t>(k), Purpose::kMutateNormal);
 }
 
-// Mutation draws, in two levels so that most genes cost no draw of their own: each gene fires
-// with the mutation rate p, independently, but one draw decides for a group of four quads (16
-// genes) which quads have any gene that fires (probability 1 - (1 - p)^4 each), and only such
-// a quad draws which of its genes do, the first that fires by its conditional probability and
-// the ones after it with p (population.hpp's thresholds). The result is the same distribution
-// as a draw per gene.
+// Mutation: each gene fires with the mutation rate p, independently. Rather than a draw per gene,
+// a child's row is cut into segments of kMutationSegment genes, and each segment draws the gaps
+// between its genes that fire: event e of segment s skips gap(e) genes, geometric with
+// P(gap = n) = (1 - p)^n p, and fires the gene after them. That is the distribution of a draw
+// per gene at one draw per event (about p x 512 + 1 a segment) instead of 512.
+inline constexpr int kMutationSegment = 512;
 
-// Bit k: whether quad 4m + k of offspring j has a gene that fires in generation g.
-EVO_HD unsigned quads_that_mutate(const EsConstants& c, std::uint32_t g, int j, int m) {
-  const Draw d =
-      philox_draw(c.seed, g, static_cast<std::uint32_t>(j), static_cast<std::uint32_t>(m), Purpose::kMutateGate);
-  unsigned bits = 0;
-  for (int k = 0; k < 4; ++k) {
-    if (d.w[k] < c.quad_mutation_threshold) bits |= 1u << k;
-  }
-  return bits;
+// The gap of event e of segment s of offspring j in generation g, by inversion:
+// floor(ln u / ln(1 - p)) for u uniform in (0, 1], capped at `cap`.
+EVO_HD int mutation_gap(const EsConstants& c, std::uint32_t g, int j, int s, int e, int cap) {
+  const Draw d = philox_draw(c.seed, g, static_cast<std::uint32_t>(j), static_cast<std::uint32_t>(s),
+                             Purpose::kMutateGap, static_cast<std::uint32_t>(e));
+  const float u = static_cast<float>((d.w[0] >> 8) + 1u) * 0x1p-24f;
+  const float genes = hd_logf(u) * c.mutation_gap_scale;  // >= 0 (+-0 when p = 1)
+  return genes < static_cast<float>(cap) ? static_cast<int>(genes) : cap;
 }
 
-// Bit t: whether gene 4q + t fires, for a quad q that has a gene that fires (padding past L
-// never does).
-EVO_HD unsigned genes_that_mutate(const EsConstants& c, std::uint32_t g, int j, int q) {
-  const Draw d =
-      philox_draw(c.seed, g, static_cast<std::uint32_t>(j), static_cast<std::uint32_t>(q), Purpose::kMutatePattern);
-  unsigned mask = 0;
-  for (int t = 0; t < 4; ++t) {
-    if (d.w[t] < (mask == 0 ? c.first_mutation_threshold[t] : c.mutation_threshold)) mask |= 1u << t;
+// The genes of segment s that lie within L.
+EVO_HD int segment_genes(const EsConstants& c, int s) {
+  const int left = c.length - s * kMutationSegment;
+  return left < kMutationSegment ? left : kMutationSegment;
+}
+
+// Calls fire(k) for each gene k of segment s of offspring j that fires in generation g, in
+// order: the CPU path; the CUDA kernel draws the same events, a lane each.
+template <class Fire>
+EVO_HD void for_each_mutation(const EsConstants& c, std::uint32_t g, int j, int s, Fire fire) {
+  if (c.mutation_threshold == 0) return;
+  const int genes = segment_genes(c, s);
+  int at = -1;  // the segment's position of the last gene that fired
+  for (int e = 0;; ++e) {
+    at += mutation_gap(c, g, j, s, e, genes) + 1;
+    if (at >= genes) return;
+    fire(s * kMutationSegment + at);
   }
-  for (int t = 0; t < 4; ++t) {
-    if (4 * q + t >= c.length) mask &= ~(1u << t);
-  }
-  return mask;
 }
 
 // Sets the genes of quad q that lie past L (row padding) to 0.
@@ -94,17 +98,6 @@ EVO_HD void zero_padding(const EsConstants& c, int q, Quad& x) {
   for (int t = 0; t < 4; ++t) {
     if (4 * q + t >= c.length) x.v[t] = 0.0f;
   }
-}
-
-// Mutates quad q of offspring j of generation g in place, given whether it has a gene that
-// fires (quads_that_mutate): the CPU path; the CUDA kernel computes the same draws and deviates
-// cooperatively per warp and applies them the same way.
-EVO_HD void mutate_quad(const EsConstants& c, std::uint32_t g, int j, int q, bool mutates, Quad& x) {
-  const unsigned mask = mutates ? genes_that_mutate(c, g, j, q) : 0u;
-  for (int t = 0; t < 4; ++t) {
-    if (mask & (1u << t)) x.v[t] = apply_deviate(c, x.v[t], mutation_deviate(c, g, j, 4 * q + t));
-  }
-  zero_padding(c, q, x);
 }
 
 // Quads per genome row.

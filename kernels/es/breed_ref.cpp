@@ -17,22 +17,15 @@ void init_population_ref(const EsConstants& c, PopulationView& v, int threads) {
 }
 
 void breed_ref(const EsConstants& c, PopulationView& v, std::uint32_t g, int threads) {
-  const int nq = quads_per_row(c);
   parallel_for(c.lambda, threads, [&](int j) {
     const float* a = v.genes + static_cast<std::size_t>(v.plan_a[j]) * c.row_stride;
     const float* b = v.genes + static_cast<std::size_t>(v.plan_b[j]) * c.row_stride;
     const int cut = v.plan_cut[j];
     float* child = v.genes + static_cast<std::size_t>(v.offspring_slot[j]) * c.row_stride;
-    unsigned mutates = 0;  // quads_that_mutate of q's group
-    for (int q = 0; q < nq; ++q) {
-      if (q % 4 == 0) mutates = quads_that_mutate(c, g, j, q / 4);
-      Quad x;
-      for (int t = 0; t < 4; ++t) {
-        const int k = 4 * q + t;
-        x.v[t] = k < cut ? a[k] : b[k];
-      }
-      mutate_quad(c, g, j, q, ((mutates >> (q % 4)) & 1u) != 0, x);
-      for (int t = 0; t < 4; ++t) child[4 * q + t] = x.v[t];
+    for (int k = 0; k < c.row_stride; ++k) child[k] = k >= c.length ? 0.0f : (k < cut ? a[k] : b[k]);
+    for (int s = 0; s * kMutationSegment < c.length; ++s) {
+      for_each_mutation(c, g, j, s,
+                        [&](int k) { child[k] = apply_deviate(c, child[k], mutation_deviate(c, g, j, k)); });
     }
   });
 }

@@ -21,8 +21,7 @@ EsConstants es_constants(const JobModel& m) {
   c.mutation_sigma = m.mutation_sigma;
   c.crossover_threshold = m.crossover_threshold;
   c.mutation_threshold = m.mutation_threshold;
-  c.quad_mutation_threshold = m.quad_mutation_threshold;
-  std::copy(m.first_mutation_threshold.begin(), m.first_mutation_threshold.end(), c.first_mutation_threshold);
+  c.mutation_gap_scale = m.mutation_gap_scale;
   c.shaping = m.shaping;
   return c;
 }

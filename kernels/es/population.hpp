@@ -32,9 +32,7 @@ struct EsConstants {
   float mutation_sigma;
   std::uint64_t crossover_threshold;
   std::uint64_t mutation_threshold;
-  // mutation in two levels (JobModel, breed.hpp)
-  std::uint64_t quad_mutation_threshold;
-  std::uint64_t first_mutation_threshold[4];
+  float mutation_gap_scale;  // JobModel's
   Shaping shaping;
 };
 

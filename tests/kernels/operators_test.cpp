@@ -178,35 +178,48 @@ TEST(Breed, ChildrenAreOnePointCrossoversOfTheirParents) {
   }
 }
 
+// Breeds spec's offspring in generation g as copies of their first parent (fill_parents_and_plan
+// without cuts), so that every gene that differs from the parent has mutated, and calls
+// child(row, parent's gene value) for each child; returns the job's constants.
+template <class Child>
+EsConstants breed_copies(const JobSpec& spec, std::uint32_t g, Child child) {
+  const EsConstants c = constants(spec);
+  HostState h(c);
+  fill_parents_and_plan(c, h, 0);
+  breed_ref(c, h.view, g, 2);
+  for (int j = 0; j < c.lambda; ++j) {
+    child(h.genes.data() + static_cast<std::size_t>(h.view.offspring_slot[j]) * c.row_stride,
+          0.01f * (h.view.plan_a[j] + 1));
+  }
+  return c;
+}
+
+// The rate that a job's mutation threshold stands for.
+double mutation_rate(const EsConstants& c) { return static_cast<double>(c.mutation_threshold) / 4294967296.0; }
+
 TEST(Mutation, RateAndStepSizeFollowTheSpec) {
   JobSpec spec;
   spec.dimensions = 1025;
   spec.es.population = 10;
   spec.es.offspring = 1000;
   spec.es.mutation_sigma = 0.1f;
-  const EsConstants c = constants(spec);
-  HostState h(c);
-  fill_parents_and_plan(c, h, 0);  // copies: every change is a mutation
-  breed_ref(c, h.view, 3, 2);
   double changed = 0.0, sum = 0.0, sq = 0.0;
-  for (int j = 0; j < c.lambda; ++j) {
-    const float* child = h.genes.data() + static_cast<std::size_t>(h.view.offspring_slot[j]) * c.row_stride;
-    const float parent = 0.01f * (h.view.plan_a[j] + 1);
-    for (int k = 0; k < c.length; ++k) {
+  const EsConstants c = breed_copies(spec, 3, [&](const float* child, float parent) {
+    for (int k = 0; k < spec.dimensions; ++k) {
       if (child[k] == parent) continue;
       changed += 1.0;
       const double step = static_cast<double>(child[k]) - parent;
       sum += step;
       sq += step * step;
     }
-  }
+  });
   const double genes = static_cast<double>(c.lambda) * c.length;
   EXPECT_NEAR(changed, 0.01 * genes, binomial_band(genes, 0.01));
   EXPECT_NEAR(sum / changed, 0.0, 4.5 * 0.1 / std::sqrt(changed));
   EXPECT_NEAR(std::sqrt(sq / changed), 0.1, 4.5 * 0.1 / std::sqrt(2.0 * changed));
 }
 
-// The two-level draws (breed.hpp) give every gene its own Bernoulli(rate), independent of the
+// The gap draws (breed.hpp) give every gene its own Bernoulli(rate), independent of the
 // others: the 16 patterns of a quad of breed_ref's children by chi-square at rates where every
 // pattern is common, and at the default rate each position's rate and the quads with two or more.
 TEST(Mutation, GenesFireIndependentlyWithTheRate) {
@@ -217,18 +230,11 @@ TEST(Mutation, GenesFireIndependentlyWithTheRate) {
     spec.es.offspring = rate < 0.1f ? 2000 : 200;
     spec.es.mutation_rate = rate;
     spec.es.mutation_sigma = 0.1f;
-    const EsConstants c = constants(spec);
-    HostState h(c);
-    fill_parents_and_plan(c, h, 0);  // copies: every change is a mutation
-    breed_ref(c, h.view, 7, 2);
-    const double p = static_cast<double>(c.mutation_threshold) / 4294967296.0;
     std::vector<double> patterns(16, 0.0);
     std::vector<double> at_position(4, 0.0);
     double full_quads = 0.0;
-    for (int j = 0; j < c.lambda; ++j) {
-      const float* child = h.genes.data() + static_cast<std::size_t>(h.view.offspring_slot[j]) * c.row_stride;
-      const float parent = 0.01f * (h.view.plan_a[j] + 1);
-      for (int q = 0; 4 * q + 4 <= c.length; ++q) {
+    const EsConstants c = breed_copies(spec, 7, [&](const float* child, float parent) {
+      for (int q = 0; 4 * q + 4 <= spec.dimensions; ++q) {
         unsigned mask = 0;
         for (int t = 0; t < 4; ++t) {
           if (child[4 * q + t] != parent) mask |= 1u << t;
@@ -237,7 +243,8 @@ TEST(Mutation, GenesFireIndependentlyWithTheRate) {
         for (int t = 0; t < 4; ++t) at_position[static_cast<std::size_t>(t)] += (mask >> t) & 1u;
         full_quads += 1.0;
       }
-    }
+    });
+    const double p = mutation_rate(c);
     for (int t = 0; t < 4; ++t) {
       EXPECT_NEAR(at_position[static_cast<std::size_t>(t)], p * full_quads, binomial_band(full_quads, p))
           << "rate " << rate << ", gene " << t << " of its quad";
@@ -255,6 +262,33 @@ TEST(Mutation, GenesFireIndependentlyWithTheRate) {
       const double p2 = 1.0 - std::pow(1.0 - p, 4) - 4.0 * p * std::pow(1.0 - p, 3);
       EXPECT_NEAR(two_or_more, p2 * full_quads, binomial_band(full_quads, p2)) << "rate " << rate;
     }
+  }
+}
+
+// A segment's genes fire with the same rate wherever they lie in it: the count at each of the 512
+// positions, over every segment of every child (the last one short), by chi-square, and the first
+// and last positions on their own, where a gap off by one or a segment that ends early would show.
+TEST(Mutation, EverySegmentPositionFiresWithTheRate) {
+  JobSpec spec;
+  spec.dimensions = 4 * kMutationSegment + 300;
+  spec.es.population = 10;
+  spec.es.offspring = 2000;
+  spec.es.mutation_sigma = 0.1f;
+  std::vector<double> fired(kMutationSegment, 0.0);
+  std::vector<double> samples(kMutationSegment, 0.0);
+  const EsConstants c = breed_copies(spec, 5, [&](const float* child, float parent) {
+    for (int k = 0; k < spec.dimensions; ++k) {
+      fired[static_cast<std::size_t>(k % kMutationSegment)] += child[k] != parent;
+      samples[static_cast<std::size_t>(k % kMutationSegment)] += 1.0;
+    }
+  });
+  const double p = mutation_rate(c);
+  std::vector<double> expected(kMutationSegment);
+  for (std::size_t i = 0; i < expected.size(); ++i) expected[i] = p * samples[i];
+  EXPECT_LT(chi_square(fired, expected), chi_square_critical(kMutationSegment - 1));
+  for (const int at : {0, 1, kMutationSegment - 2, kMutationSegment - 1}) {
+    const auto i = static_cast<std::size_t>(at);
+    EXPECT_NEAR(fired[i], expected[i], binomial_band(samples[i], p)) << "position " << at << " of a segment";
   }
 }
 
