@@ -18,6 +18,17 @@ inline constexpr double kE = 2.71828182845904523536;
 inline constexpr std::uint64_t kPosInfBits = 0x7FF0000000000000ull;
 inline constexpr std::uint64_t kNanBits = 0x7FF8000000000000ull;
 
+// 2 atanh(t) = ln((1 + t) / (1 - t)) in float for |t| < 0.172: odd series to t^9
+// (|t|^11 / 11 < 4e-10).
+EVO_HD float two_atanhf(float t) {
+  const float t2 = t * t;
+  float p = 1.0f / 9.0f;
+  p = p * t2 + 1.0f / 7.0f;
+  p = p * t2 + 1.0f / 5.0f;
+  p = p * t2 + 1.0f / 3.0f;
+  return 2.0f * t + 2.0f * t * t2 * p;
+}
+
 // Natural logarithm in float for normal x in (0, 1] (the polar method's argument);
 // within 2 ulp of float. Float is all the polar method needs.
 EVO_HD float hd_logf(float x) {
@@ -30,16 +41,15 @@ EVO_HD float hd_logf(float x) {
     m = m * 0.5f;
     e += 1;
   }
-  // log m = 2 atanh(t), |t| < 0.172: odd series to t^9 (|t|^11 / 11 < 4e-10)
-  const float t = (m - 1.0f) / (m + 1.0f);
-  const float t2 = t * t;
-  float p = 1.0f / 9.0f;
-  p = p * t2 + 1.0f / 7.0f;
-  p = p * t2 + 1.0f / 5.0f;
-  p = p * t2 + 1.0f / 3.0f;
-  const float log_m = 2.0f * t + 2.0f * t * t2 * p;
+  const float log_m = two_atanhf((m - 1.0f) / (m + 1.0f));  // |t| < 0.172
   const float fe = static_cast<float>(e);
   return fe * 0.693145752f + (log_m + fe * 1.42860677e-06f);  // ln 2 split so fe * hi is exact
+}
+
+// ln(1 - v) in float for v in [0, 1), to float's relative precision even for tiny v, where
+// hd_logf(1 - v) would lose v to the rounding of 1 - v: 2 atanh(-v / (2 - v)) below 0.25.
+EVO_HD float hd_log1mf(float v) {
+  return v < 0.25f ? two_atanhf(-v / (2.0f - v)) : hd_logf(1.0f - v);  // |t| <= 1/7 below 0.25
 }
 
 // e^x; 0 below -745, +inf above 709.78.

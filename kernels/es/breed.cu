@@ -1,4 +1,5 @@
 // CUDA initialisation (a thread per quad, 16 bytes, of a genome row) and breeding (a warp per mutation segment).
+#include <algorithm>
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -51,6 +52,7 @@ __device__ __forceinline__ Quad load_crossed(const float4* a, const float4* b, i
 // base + l, a warp scan of the gaps places the events, and the lane of an event that falls in
 // the segment computes its deviate and leaves it, with its bit in `masks`, for the lane that
 // owns the gene. At rate 0.01 a segment has about five events, so one round does.
+template <bool kFineGaps>
 __device__ unsigned warp_mutation(const EsConstants& c, std::uint32_t g, int j, int s, float* deviates,
                                   unsigned* masks) {
   const int genes = segment_genes(c, s);
@@ -61,7 +63,7 @@ __device__ unsigned warp_mutation(const EsConstants& c, std::uint32_t g, int j, 
   __syncwarp();
   int last = -1;  // the segment's position of the last event placed
   for (int base = 0; last < genes; base += 32) {
-    int at = mutation_gap(c, g, j, s, base + lane, genes) + 1;
+    int at = mutation_gap<kFineGaps>(c, g, j, s, base + lane, genes) + 1;
     for (int d = 1; d < 32; d *= 2) {
       const int up = __shfl_up_sync(kFullWarp, at, d);
       if (lane >= d) at += up;
@@ -80,6 +82,8 @@ __device__ unsigned warp_mutation(const EsConstants& c, std::uint32_t g, int j, 
   return masks[threadIdx.x];
 }
 
+// kFineGaps: fine_gaps(c), a kernel of its own so that the usual rates run none of its code.
+template <bool kFineGaps>
 __global__ void __launch_bounds__(kMaxBreedBlock) breed_kernel(EsConstants c, PopulationView v, std::uint32_t g) {
   extern __shared__ float deviates[];  // [blockDim.x x kGenesPerThread], then masks [blockDim.x]
   auto* masks = reinterpret_cast<unsigned*>(deviates + blockDim.x * kGenesPerThread);
@@ -102,7 +106,7 @@ __global__ void __launch_bounds__(kMaxBreedBlock) breed_kernel(EsConstants c, Po
     const int q = q0 + 32 * t;
     if (q < nq) x[t] = load_crossed(a, b, q, cut);
   }
-  const unsigned mask = warp_mutation(c, g, j, s, deviates, masks);
+  const unsigned mask = warp_mutation<kFineGaps>(c, g, j, s, deviates, masks);
   const float* mine = deviates + threadIdx.x * kGenesPerThread;
 #pragma unroll
   for (int t = 0; t < kQuadsPerThread; ++t) {
@@ -126,9 +130,13 @@ dim3 init_grid(const EsConstants& c, int block) {
 }  // namespace
 
 int breed_cuda_max_block() {
-  cudaFuncAttributes attr{};
-  const int limit = cudaFuncGetAttributes(&attr, breed_kernel) == cudaSuccess ? attr.maxThreadsPerBlock : 0;
-  return limit < kMaxBreedBlock ? limit : kMaxBreedBlock;
+  int limit = kMaxBreedBlock;
+  for (const void* kernel :
+       {reinterpret_cast<const void*>(breed_kernel<false>), reinterpret_cast<const void*>(breed_kernel<true>)}) {
+    cudaFuncAttributes attr{};
+    limit = std::min(limit, cudaFuncGetAttributes(&attr, kernel) == cudaSuccess ? attr.maxThreadsPerBlock : 0);
+  }
+  return limit;
 }
 
 Status init_population_cuda(const EsConstants& c, PopulationView& v, gpu::Stream stream, int block) {
@@ -146,7 +154,12 @@ Status breed_cuda(const EsConstants& c, PopulationView& v, std::uint32_t g, gpu:
                             std::to_string(std::numeric_limits<int>::max()));
   }
   const std::int64_t per_block = block / 32;
-  breed_kernel<<<static_cast<unsigned>((warps + per_block - 1) / per_block), block, shared, stream>>>(c, v, g);
+  const auto blocks = static_cast<unsigned>((warps + per_block - 1) / per_block);
+  if (fine_gaps(c)) {
+    breed_kernel<true><<<blocks, block, shared, stream>>>(c, v, g);
+  } else {
+    breed_kernel<false><<<blocks, block, shared, stream>>>(c, v, g);
+  }
   return gpu::launch_status("breed_kernel");
 }
 

@@ -63,13 +63,26 @@ EVO_HD_COLD float mutation_deviate(const EsConstants& c, std::uint32_t g, int j,
 // per gene at one draw per event (about p x 512 + 1 a segment) instead of 512.
 inline constexpr int kMutationSegment = 512;
 
+// Whether the gaps are drawn from 32 random bits, for a rate below about 2^-20: from 24, the
+// shortest gap but 0 would be 2^-24 / p genes, coarser than a sixteenth of a gene.
+EVO_HD bool fine_gaps(const EsConstants& c) { return c.mutation_gap_scale < -0x1p20f; }
+
 // The gap of event e of segment s of offspring j in generation g, by inversion:
-// floor(ln u / ln(1 - p)) for u uniform in (0, 1], capped at `cap`.
+// floor(ln u / ln(1 - p)) for u uniform in (0, 1] on a grid of 2^-24, or with kFine (fine_gaps)
+// floor(ln(1 - v) / ln(1 - p)) for v uniform in [0, 1) on a grid of 2^-32; capped at `cap`.
+template <bool kFine>
 EVO_HD int mutation_gap(const EsConstants& c, std::uint32_t g, int j, int s, int e, int cap) {
   const Draw d = philox_draw(c.seed, g, static_cast<std::uint32_t>(j), static_cast<std::uint32_t>(s),
                              Purpose::kMutateGap, static_cast<std::uint32_t>(e));
-  const float u = static_cast<float>((d.w[0] >> 8) + 1u) * 0x1p-24f;
-  const float genes = hd_logf(u) * c.mutation_gap_scale;  // >= 0 (+-0 when p = 1)
+  float ln;
+  if constexpr (kFine) {
+    const float v = static_cast<float>(d.w[0]) * 0x1p-32f;
+    if (v >= 1.0f) return cap;  // the top 128 words round up to 1, where ln(1 - v) = -inf
+    ln = hd_log1mf(v);
+  } else {
+    ln = hd_logf(static_cast<float>((d.w[0] >> 8) + 1u) * 0x1p-24f);
+  }
+  const float genes = ln * c.mutation_gap_scale;  // >= 0 (+-0 when p = 1)
   return genes < static_cast<float>(cap) ? static_cast<int>(genes) : cap;
 }
 
@@ -87,7 +100,7 @@ EVO_HD void for_each_mutation(const EsConstants& c, std::uint32_t g, int j, int 
   const int genes = segment_genes(c, s);
   int at = -1;  // the segment's position of the last gene that fired
   for (int e = 0;; ++e) {
-    at += mutation_gap(c, g, j, s, e, genes) + 1;
+    at += (fine_gaps(c) ? mutation_gap<true>(c, g, j, s, e, genes) : mutation_gap<false>(c, g, j, s, e, genes)) + 1;
     if (at >= genes) return;
     fire(s * kMutationSegment + at);
   }

@@ -18,6 +18,16 @@ TEST(HdMath, FloatLogMatchesLibmOnTheUnitInterval) {
   EXPECT_EQ(hd_logf(1.0f), 0.0f);
 }
 
+// ln(1 - v) keeps its relative precision down to the smallest v of a 32-bit grid, where
+// hd_logf(1 - v) would round v away.
+TEST(HdMath, LogOneMinusMatchesLibmDownToTinyArguments) {
+  for (float v = 0x1p-32f; v < 1.0f; v *= 1.0007f) {
+    const double want = std::log1p(-static_cast<double>(v));
+    EXPECT_LT(rel_err(hd_log1mf(v), want), 4e-7) << v;
+  }
+  EXPECT_EQ(hd_log1mf(0.0f), 0.0f);
+}
+
 TEST(HdMath, ExpMatchesLibm) {
   for (double x = -700.0; x < 700.0; x += 0.731) EXPECT_LT(rel_err(hd_exp(x), std::exp(x)), 1e-15) << x;
   EXPECT_EQ(hd_exp(0.0), 1.0);
