@@ -23,7 +23,8 @@ evo_add_test(kernels_test
   kernels/elman_test.cpp
   kernels/engine_test.cpp
   kernels/merge_rank_test.cpp
-  kernels/operators_test.cpp)
+  kernels/operators_test.cpp
+  kernels/step_report_test.cpp)
 evo_add_test(server_test server/evo_run_test.cpp)
 target_compile_definitions(server_test PRIVATE EVO_RUN_PATH="$<TARGET_FILE:evo-run>" EVOCTL_PATH="$<TARGET_FILE:evoctl>")
 add_dependencies(server_test evo-run evoctl)

@@ -1,10 +1,12 @@
 // The CUDA engine: the population resident in one device allocation, every operator a
 // kernel on one stream, and only GenerationStats reaching the host each generation (the step
-// writes them to mapped pinned memory).
+// writes them to mapped pinned memory, where the host polls for them).
 #include <cuda_runtime.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -26,6 +28,8 @@ constexpr int kBreedCandidates[] = {32, 64, 128, 256, 512, 1024};
 constexpr int kEvaluateCandidates[] = {1, 2, 4, 8, 16};
 constexpr int kTuneRepeats = 5;
 constexpr std::size_t kAlign = 256;
+// fetch_stats polls for the step's report this long, then waits on the step's event
+constexpr auto kPollTime = std::chrono::microseconds(200);
 
 std::size_t align_up(std::size_t n) { return (n + kAlign - 1) / kAlign * kAlign; }
 
@@ -79,7 +83,7 @@ class CudaEngine final : public Engine {
   ~CudaEngine() override {
     if (stream_) cudaStreamDestroy(stream_);
     if (arena_) cudaFree(arena_);
-    if (h_stats_) cudaFreeHost(h_stats_);
+    if (h_report_) cudaFreeHost(h_report_);
     if (h_fitness_) cudaFreeHost(h_fitness_);
     if (h_rows_) cudaFreeHost(h_rows_);
     if (h_genes_) cudaFreeHost(h_genes_);
@@ -115,11 +119,13 @@ class CudaEngine final : public Engine {
     state_bytes_ = static_cast<std::size_t>(static_cast<char*>(replace_.sort_scratch) - static_cast<char*>(arena_));
     EVO_RETURN_IF_ERROR(prepare_replace_cuda(c_, replace_));
     EVO_CUDA_RETURN_IF_ERROR(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking));
-    // the step writes each generation's statistics here too: fetch_stats() only synchronises
-    EVO_CUDA_RETURN_IF_ERROR(cudaHostAlloc(&h_stats_, sizeof(GenerationStats), cudaHostAllocMapped));
-    void* mapped_stats = nullptr;
-    EVO_CUDA_RETURN_IF_ERROR(cudaHostGetDevicePointer(&mapped_stats, h_stats_, 0));
-    replace_.host_stats = static_cast<GenerationStats*>(mapped_stats);
+    // each step reports its statistics here, where fetch_stats() polls for them
+    EVO_CUDA_RETURN_IF_ERROR(cudaHostAlloc(&h_report_, sizeof(StepReport), cudaHostAllocMapped));
+    *h_report_ = StepReport{};  // sequence 0: no step yet
+    EVO_CUDA_RETURN_IF_ERROR(cudaEventCreateWithFlags(&stepped_, cudaEventDisableTiming));
+    void* mapped_report = nullptr;
+    EVO_CUDA_RETURN_IF_ERROR(cudaHostGetDevicePointer(&mapped_report, h_report_, 0));
+    replace_.host_report = static_cast<StepReport*>(mapped_report);
     if (evaluator_ != nullptr) {
       // the evaluator's fitness, and for one that reads host memory the genomes and their rows
       const PopulationSizes s = population_sizes(c_);
@@ -131,7 +137,6 @@ class CudaEngine final : public Engine {
     }
     EVO_CUDA_RETURN_IF_ERROR(cudaEventCreate(&start_));
     EVO_CUDA_RETURN_IF_ERROR(cudaEventCreate(&stop_));
-    EVO_CUDA_RETURN_IF_ERROR(cudaEventCreateWithFlags(&stepped_, cudaEventDisableTiming));
     EVO_CUDA_RETURN_IF_ERROR(cudaMemsetAsync(arena_, 0, counter.used(), stream_));
     const Champion none = no_champion();
     EVO_CUDA_RETURN_IF_ERROR(cudaMemcpyAsync(view_.champion, &none, sizeof none, cudaMemcpyHostToDevice, stream_));
@@ -149,7 +154,7 @@ class CudaEngine final : public Engine {
     EVO_RETURN_IF_ERROR(
         init_population_cuda(c_, view_, stream_, shape_.breed_block ? shape_.breed_block : kDefaultBreedBlock));
     EVO_RETURN_IF_ERROR(evaluate_rows(c_.mu));
-    EVO_RETURN_IF_ERROR(replace_cuda(c_, view_, replace_args(c_, 0), replace_, stream_));
+    EVO_RETURN_IF_ERROR(replace_cuda(c_, view_, replace_args(c_, 0), replace_, ++steps_, stream_));
     generation_ = 0;
     EVO_CUDA_RETURN_IF_ERROR(cudaEventRecord(stepped_, stream_));
     EVO_RETURN_IF_ERROR(breed(1));
@@ -159,8 +164,8 @@ class CudaEngine final : public Engine {
   Status evaluate() override { return evaluate_rows(c_.lambda); }
 
   Expected<GenerationStats> tell() override {
-    EVO_RETURN_IF_ERROR(
-        replace_cuda(c_, view_, replace_args(c_, static_cast<std::uint32_t>(generation_ + 1)), replace_, stream_));
+    EVO_RETURN_IF_ERROR(replace_cuda(c_, view_, replace_args(c_, static_cast<std::uint32_t>(generation_ + 1)), replace_,
+                                     ++steps_, stream_));
     ++generation_;
     EVO_CUDA_RETURN_IF_ERROR(cudaEventRecord(stepped_, stream_));
     EVO_RETURN_IF_ERROR(breed(static_cast<std::uint32_t>(generation_ + 1)));
@@ -283,11 +288,29 @@ class CudaEngine final : public Engine {
     return Status::ok();
   }
 
-  // the statistics of the step queued last, which it wrote to mapped host memory (the
-  // breeding queued after it may still run)
+  // The statistics of the step queued last, which it reports in mapped host memory (the breeding
+  // queued after it may still run). A short step's report is polled for: waking from the step's
+  // event costs 2 to 3 us a generation (docs/PERFORMANCE.md). After kPollTime the host waits on
+  // the event instead, which also returns the error of a step that failed.
   Expected<GenerationStats> fetch_stats() {
+    const auto start = std::chrono::steady_clock::now();
+    for (int polls = 1;; ++polls) {
+      if (const std::optional<GenerationStats> s = whole_report()) return *s;
+      if (polls % 64 == 0 && std::chrono::steady_clock::now() - start > kPollTime) break;
+    }
     EVO_CUDA_RETURN_IF_ERROR(cudaEventSynchronize(stepped_));
-    return *h_stats_;
+    if (const std::optional<GenerationStats> s = whole_report()) return *s;
+    return internal_error("the CUDA step ended without a whole report of its statistics");
+  }
+
+  // The statistics in the mapped report if all of the last step's report has arrived.
+  std::optional<GenerationStats> whole_report() const {
+    StepReport r;
+    const auto* from = reinterpret_cast<const volatile std::uint64_t*>(h_report_);
+    auto* to = reinterpret_cast<std::uint64_t*>(&r);
+    for (std::size_t i = 0; i < sizeof r / sizeof *to; ++i) to[i] = from[i];
+    if (r.sequence != steps_ || r.check != report_check(r)) return std::nullopt;
+    return reported_stats(r);
   }
 
   JobModel m_;
@@ -301,12 +324,13 @@ class CudaEngine final : public Engine {
   cudaStream_t stream_ = nullptr;
   cudaEvent_t start_ = nullptr;
   cudaEvent_t stop_ = nullptr;
-  cudaEvent_t stepped_ = nullptr;       // recorded after each step
-  GenerationStats* h_stats_ = nullptr;  // mapped pinned: each step's statistics
-  TaskEvaluator* evaluator_;            // null: the analytic task
-  float* h_fitness_ = nullptr;          // pinned [offspring], with an evaluator
-  std::int32_t* h_rows_ = nullptr;      // pinned [offspring], with a host-memory evaluator
-  float* h_genes_ = nullptr;            // pinned [genes], with a host-memory evaluator
+  cudaEvent_t stepped_ = nullptr;   // recorded after each step
+  StepReport* h_report_ = nullptr;  // mapped pinned: each step's statistics and number
+  std::uint64_t steps_ = 0;         // steps queued: the number of the last
+  TaskEvaluator* evaluator_;        // null: the analytic task
+  float* h_fitness_ = nullptr;      // pinned [offspring], with an evaluator
+  std::int32_t* h_rows_ = nullptr;  // pinned [offspring], with a host-memory evaluator
+  float* h_genes_ = nullptr;        // pinned [genes], with a host-memory evaluator
   std::int64_t generation_ = 0;
 };
 

@@ -39,6 +39,12 @@ static_assert(kFusedMaxPool <= kStepThreads * kSortItems && kGridSortChunk <= kS
 using ScanU64 = cub::BlockScan<std::uint64_t, kStepThreads>;
 using ScanI32 = cub::BlockScan<std::int32_t, kStepThreads>;
 
+// Where a step reports to the host (replace.hpp's StepReport), and the number it reports.
+struct HostReport {
+  StepReport* at;
+  std::uint64_t sequence;
+};
+
 struct StepShared {
   union {
     ScanU64::TempStorage u64;
@@ -140,9 +146,9 @@ __device__ void seat_survivors(const PopulationView& v, int end, int count, std:
 }
 
 // The new parents' statistics, their sums in lane_sum order, run by warp 0 (lane 0 stores them,
-// in v.stats and host_stats when that is not null).
+// in v.stats and, with the step's number, in the host's report).
 __device__ void write_stats(const ReplaceArgs& a, const PopulationView& v, const float* parent_fitness,
-                            int parents_finite, int best_entry, const Champion& champion, GenerationStats* host_stats) {
+                            int parents_finite, int best_entry, const Champion& champion, const HostReport& report) {
   const double mean =
       lane_sum_warp(parents_finite, [&](int i) { return static_cast<double>(parent_fitness[i]); }) / parents_finite;
   const double sq = lane_sum_warp(parents_finite, [&](int i) {
@@ -150,15 +156,16 @@ __device__ void write_stats(const ReplaceArgs& a, const PopulationView& v, const
     return d * d;
   });
   if (threadIdx.x == 0) {
-    *v.stats = make_stats(a, *v.stats, parent_fitness, parents_finite, mean, sq, best_entry, champion);
-    if (host_stats != nullptr) *host_stats = *v.stats;
+    const GenerationStats s = make_stats(a, *v.stats, parent_fitness, parents_finite, mean, sq, best_entry, champion);
+    *v.stats = s;
+    *report.at = make_report(s, report.sequence);
   }
 }
 
 // Everything after the ranking (replace.hpp): wheel, elitism and roulette, survivors,
 // champion and statistics, the next offspring's rows, the next pairs.
 __device__ void finish_step(const EsConstants& c, const PopulationView& v, const ReplaceArgs& a, StepShared& sh,
-                            const StepMemory& m, GenerationStats* host_stats) {
+                            const StepMemory& m, const HostReport& report) {
   const int tid = static_cast<int>(threadIdx.x);
   const int n = a.parents_in + a.offspring_in;
   auto slot_at = [&](int p) { return m.slot != nullptr ? m.slot[p] : pool_slot(v, a, m.entry[p]); };
@@ -197,7 +204,7 @@ __device__ void finish_step(const EsConstants& c, const PopulationView& v, const
     *v.champion = {slot_at(0), f_best, static_cast<std::int64_t>(a.generation)};
   }
   const int parents_finite = block_partition_point(c.mu, [&](int i) { return is_finite(parent_fitness[i]); });
-  if (tid < kSumLanes) write_stats(a, v, parent_fitness, parents_finite, best_entry, *v.champion, host_stats);
+  if (tid < kSumLanes) write_stats(a, v, parent_fitness, parents_finite, best_entry, *v.champion, report);
 
   // rows for the next offspring: the first lambda rows that nobody holds
   for (int s = tid; s < c.slots; s += kStepThreads) m.slot_used[s] = 0;
@@ -340,7 +347,7 @@ extern __shared__ __align__(16) unsigned char s_step[];
 // The whole step for a pool of at most kFusedMaxPool entries, in one block with every array in
 // shared memory, ranked by merge_ranks.
 __global__ void __launch_bounds__(kStepThreads)
-    fused_step_kernel(EsConstants c, PopulationView v, ReplaceArgs a, GenerationStats* host_stats) {
+    fused_step_kernel(EsConstants c, PopulationView v, ReplaceArgs a, HostReport report) {
   __shared__ StepShared sh;
   const FusedLayout l = fused_layout(c, a);
   const int tid = static_cast<int>(threadIdx.x);
@@ -377,7 +384,7 @@ __global__ void __launch_bounds__(kStepThreads)
                      reinterpret_cast<std::int32_t*>(s_step + l.counts),
                      reinterpret_cast<float*>(s_step + l.parent_fitness),
                      reinterpret_cast<std::int32_t*>(s_step + l.slot_used)};
-  finish_step(c, v, a, sh, m, host_stats);
+  finish_step(c, v, a, sh, m, report);
 }
 
 // Grid-wide inclusive scans for grid_step_kernel: block b scans its tile of [0, n) (tile()),
@@ -437,7 +444,7 @@ __host__ __device__ inline std::size_t grid_shared_bytes(const EsConstants& c) {
 // memory; the results are finish_step's, bit for bit (integer sums and counts do not depend on their order, and the
 // statistics' lane sums run on one warp as there).
 __global__ void __launch_bounds__(kStepThreads)
-    grid_step_kernel(EsConstants c, PopulationView v, ReplaceArgs a, GridTotals totals, GenerationStats* host_stats) {
+    grid_step_kernel(EsConstants c, PopulationView v, ReplaceArgs a, GridTotals totals, HostReport report) {
   namespace cg = cooperative_groups;
   const cg::grid_group grid = cg::this_grid();
   __shared__ StepShared sh;
@@ -553,7 +560,7 @@ __global__ void __launch_bounds__(kStepThreads)
     __syncthreads();
     if (tid < kSumLanes) {
       if (tid == 0) *v.champion = next_champion;
-      write_stats(a, v, staged, parents_finite, v.sorted_entries[0], next_champion, host_stats);
+      write_stats(a, v, staged, parents_finite, v.sorted_entries[0], next_champion, report);
     }
   }
 }
@@ -562,7 +569,7 @@ __global__ void __launch_bounds__(kStepThreads)
 // sort of the same keys: the fused step's order); the roulette wheel lives in dynamic shared
 // memory when it fits (binary searches then cost shared-memory latency, not global).
 __global__ void __launch_bounds__(kStepThreads)
-    step_kernel(EsConstants c, PopulationView v, ReplaceArgs a, bool shared_wheel, GenerationStats* host_stats) {
+    step_kernel(EsConstants c, PopulationView v, ReplaceArgs a, bool shared_wheel, HostReport report) {
   __shared__ StepShared sh;
   const StepMemory m{v.sorted_keys,
                      v.sorted_entries,
@@ -572,7 +579,7 @@ __global__ void __launch_bounds__(kStepThreads)
                      v.counts,
                      v.next_parent_fitness,
                      v.slot_used};
-  finish_step(c, v, a, sh, m, host_stats);
+  finish_step(c, v, a, sh, m, report);
 }
 
 // grid_step_kernel's tile totals, at the start of the sort scratch
@@ -635,18 +642,18 @@ Status prepare_replace_cuda(const EsConstants& c, ReplaceCudaResources& r) {
 }
 
 Status replace_cuda(const EsConstants& c, PopulationView& v, const ReplaceArgs& a, const ReplaceCudaResources& r,
-                    gpu::Stream stream) {
+                    std::uint64_t sequence, gpu::Stream stream) {
   const int n = a.parents_in + a.offspring_in;
+  HostReport report{r.host_report, sequence};
   if (r.fused) {
-    fused_step_kernel<<<1, kStepThreads, fused_layout(c, a).bytes, stream>>>(c, v, a, r.host_stats);
+    fused_step_kernel<<<1, kStepThreads, fused_layout(c, a).bytes, stream>>>(c, v, a, report);
     EVO_RETURN_IF_ERROR(gpu::launch_status("fused_step_kernel"));
   } else if (r.grid_blocks > 0) {
     GridTotals totals = grid_totals(r);
-    GenerationStats* host_stats = r.host_stats;
     EsConstants constants = c;
     PopulationView view = v;
     ReplaceArgs args = a;
-    void* params[] = {&constants, &view, &args, &totals, &host_stats};
+    void* params[] = {&constants, &view, &args, &totals, &report};
     EVO_CUDA_RETURN_IF_ERROR(cudaLaunchCooperativeKernel(reinterpret_cast<const void*>(grid_step_kernel),
                                                          dim3(static_cast<unsigned>(r.grid_blocks)), dim3(kStepThreads),
                                                          params, grid_shared_bytes(c), stream));
@@ -658,7 +665,7 @@ Status replace_cuda(const EsConstants& c, PopulationView& v, const ReplaceArgs& 
     EVO_CUDA_RETURN_IF_ERROR(cub::DeviceRadixSort::SortPairs(r.sort_scratch, bytes, v.keys, v.sorted_keys, v.entries,
                                                              v.sorted_entries, n, 0, 32, stream));
     const std::size_t wheel_bytes = r.shared_wheel ? static_cast<std::size_t>(n) * sizeof(std::uint64_t) : 0;
-    step_kernel<<<1, kStepThreads, wheel_bytes, stream>>>(c, v, a, r.shared_wheel, r.host_stats);
+    step_kernel<<<1, kStepThreads, wheel_bytes, stream>>>(c, v, a, r.shared_wheel, report);
     EVO_RETURN_IF_ERROR(gpu::launch_status("step_kernel"));
   }
   std::swap(v.parent_slot, v.next_parent_slot);

@@ -1,0 +1,62 @@
+// The report a CUDA step leaves for the host (replace.hpp's StepReport): the host must take a
+// whole report of its own step and nothing else, whatever order the words arrived in.
+#include <gtest/gtest.h>
+
+#include <cstring>
+
+#include "es/replace.hpp"
+
+namespace evo::es {
+namespace {
+
+GenerationStats stats_of(std::int64_t generation) {
+  GenerationStats s{};
+  s.generation = generation;
+  s.evaluations = 100 * (generation + 1);
+  s.max = -1.5f - static_cast<float>(generation);
+  s.min = -9.0f;
+  s.mean = -4.25;
+  s.std = 0.5 + static_cast<double>(generation);
+  s.finite = 100;
+  s.best_entry = 3;
+  s.best_ever = -1.5f;
+  s.best_ever_generation = generation;
+  return s;
+}
+
+bool whole(const StepReport& r, std::uint64_t sequence) { return r.sequence == sequence && r.check == report_check(r); }
+
+TEST(StepReport, AWholeReportGivesBackItsStatistics) {
+  const GenerationStats s = stats_of(7);
+  const StepReport r = make_report(s, 42);
+  ASSERT_TRUE(whole(r, 42));
+  const GenerationStats back = reported_stats(r);
+  EXPECT_EQ(back.generation, s.generation);
+  EXPECT_EQ(back.evaluations, s.evaluations);
+  EXPECT_EQ(back.max, s.max);
+  EXPECT_EQ(back.std, s.std);
+  EXPECT_EQ(back.best_ever_generation, s.best_ever_generation);
+  EXPECT_FALSE(whole(r, 43)) << "another step's report";
+}
+
+// Each mix of the step before's words and this step's, as the host could catch it while the
+// words arrive, fails the check unless it holds this step's report (some words are the same in
+// both: then a mix with the old one is the new report).
+TEST(StepReport, AReportCaughtHalfWrittenFailsTheCheck) {
+  const StepReport before = make_report(stats_of(7), 42);
+  const StepReport now = make_report(stats_of(8), 43);
+  const auto* b = reinterpret_cast<const std::uint64_t*>(&before);
+  const auto* n = reinterpret_cast<const std::uint64_t*>(&now);
+  constexpr int kWords = sizeof(StepReport) / sizeof(std::uint64_t);
+  static_assert(kWords <= 16, "every mix of the words is tried");
+  for (unsigned fresh = 0; fresh < (1u << kWords); ++fresh) {
+    StepReport seen;
+    auto* s = reinterpret_cast<std::uint64_t*>(&seen);
+    for (int i = 0; i < kWords; ++i) s[i] = (fresh >> i) & 1u ? n[i] : b[i];
+    const bool is_now = std::memcmp(&seen, &now, sizeof seen) == 0;
+    EXPECT_EQ(whole(seen, 43), is_now) << "words of this step: mask " << fresh;
+  }
+}
+
+}  // namespace
+}  // namespace evo::es
