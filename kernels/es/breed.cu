@@ -148,10 +148,16 @@ Status breed_cuda(const EsConstants& c, PopulationView& v, std::uint32_t g, gpu:
   const std::size_t shared = static_cast<std::size_t>(block) * (kGenesPerThread + 1) * sizeof(float);
   const std::int64_t segments = (quads_per_row(c) + kQuadsPerWarp - 1) / kQuadsPerWarp;
   const std::int64_t warps = c.lambda * segments;  // a warp each
-  if (warps > std::numeric_limits<int>::max()) {
+  if (block < 32 || block % 32 != 0 || block > kMaxBreedBlock) {
+    return invalid_argument("breed block = " + std::to_string(block) +
+                            " is out of range: must be a multiple of 32 in [32, " + std::to_string(kMaxBreedBlock) +
+                            "]");
+  }
+  // the last block's warps past the end must still number below INT_MAX
+  const std::int64_t most = std::numeric_limits<int>::max() - kMaxBreedBlock / 32;
+  if (warps > most) {
     return invalid_argument("offspring x genome segments = " + std::to_string(warps) +
-                            " is out of range for the CUDA breeding: must be at most " +
-                            std::to_string(std::numeric_limits<int>::max()));
+                            " is out of range for the CUDA breeding: must be at most " + std::to_string(most));
   }
   const std::int64_t per_block = block / 32;
   const auto blocks = static_cast<unsigned>((warps + per_block - 1) / per_block);

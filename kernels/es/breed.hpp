@@ -63,9 +63,10 @@ EVO_HD_COLD float mutation_deviate(const EsConstants& c, std::uint32_t g, int j,
 // per gene at one draw per event (about p x 512 + 1 a segment) instead of 512.
 inline constexpr int kMutationSegment = 512;
 
-// Whether the gaps are drawn from 32 random bits, for a rate below about 2^-20: from 24, the
-// shortest gap but 0 would be 2^-24 / p genes, coarser than a sixteenth of a gene.
-EVO_HD bool fine_gaps(const EsConstants& c) { return c.mutation_gap_scale < -0x1p20f; }
+// Whether the gaps are drawn from 32 random bits, for a rate below about 2^-12: from 24, the
+// chances of the shortest gaps are multiples of 2^-24, which puts the rate at a segment's first
+// genes off by up to 1 / (p 2^24) of itself (6% at 2^-20, 0.02% at 2^-12).
+EVO_HD bool fine_gaps(const EsConstants& c) { return c.mutation_gap_scale < -0x1p12f; }
 
 // The gap of event e of segment s of offspring j in generation g, by inversion:
 // floor(ln u / ln(1 - p)) for u uniform in (0, 1] on a grid of 2^-24, or with kFine (fine_gaps)

@@ -60,7 +60,7 @@ std::vector<Case> cases() {
   }
   v.push_back({"sphere_65537", make("sphere", 65537, 5, 6)});
   {
-    // a rate below 2^-20: the gaps drawn from 32 bits; about three genes fire a generation
+    // a rate below 2^-12: the gaps drawn from 32 bits; about three genes fire a generation
     Case c{"tiny_rate_long_genome", make("sphere", 262144, 4, 32)};
     c.spec.es.mutation_rate = 4e-7f;
     v.push_back(c);

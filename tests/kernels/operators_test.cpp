@@ -292,6 +292,34 @@ TEST(Mutation, EverySegmentPositionFiresWithTheRate) {
   }
 }
 
+// The gaps between genes that fire are geometric on both of their paths, 24 random bits at the
+// default rate and 32 at a rate below 2^-12: the chance of a gap below k, for k from 1 to a few
+// times 1 / p, against 1 - (1 - p)^k.
+TEST(Mutation, GapsAreGeometricOnBothPaths) {
+  for (const float rate : {0.01f, 1e-4f}) {
+    JobSpec spec;
+    spec.dimensions = kMutationSegment;
+    spec.es.population = 2;
+    spec.es.mutation_rate = rate;
+    const EsConstants c = constants(spec);
+    const double p = mutation_rate(c);
+    ASSERT_EQ(fine_gaps(c), rate < 0.001f) << "rate " << rate;
+    const int mean_gap = static_cast<int>(1.0 / p);
+    const int ks[] = {1, mean_gap / 10, mean_gap, 3 * mean_gap};
+    constexpr int kDraws = 1000000;
+    constexpr int kCap = 1 << 30;
+    std::vector<double> below(std::size(ks), 0.0);
+    for (int d = 0; d < kDraws; ++d) {
+      const int gap = fine_gaps(c) ? mutation_gap<true>(c, 1, d, 0, 0, kCap) : mutation_gap<false>(c, 1, d, 0, 0, kCap);
+      for (std::size_t i = 0; i < std::size(ks); ++i) below[i] += gap < ks[i];
+    }
+    for (std::size_t i = 0; i < std::size(ks); ++i) {
+      const double want = 1.0 - std::pow(1.0 - p, ks[i]);
+      EXPECT_NEAR(below[i], want * kDraws, binomial_band(kDraws, want)) << "rate " << rate << ", gap below " << ks[i];
+    }
+  }
+}
+
 TEST(Mutation, KeepsGenesWithinBounds) {
   JobSpec spec;
   spec.dimensions = 257;

@@ -9,17 +9,19 @@
 namespace evo::es {
 namespace {
 
+// Statistics whose every field differs from generation to generation.
 GenerationStats stats_of(std::int64_t generation) {
+  const auto g = static_cast<float>(generation);
   GenerationStats s{};
   s.generation = generation;
   s.evaluations = 100 * (generation + 1);
-  s.max = -1.5f - static_cast<float>(generation);
-  s.min = -9.0f;
-  s.mean = -4.25;
-  s.std = 0.5 + static_cast<double>(generation);
-  s.finite = 100;
-  s.best_entry = 3;
-  s.best_ever = -1.5f;
+  s.max = -1.5f - g;
+  s.min = -9.0f - g;
+  s.mean = -4.25 - g;
+  s.std = 0.5 + g;
+  s.finite = 100 - static_cast<int>(generation);
+  s.best_entry = 3 + static_cast<int>(generation);
+  s.best_ever = -1.0f - g;
   s.best_ever_generation = generation;
   return s;
 }
@@ -40,8 +42,8 @@ TEST(StepReport, AWholeReportGivesBackItsStatistics) {
 }
 
 // Each mix of the step before's words and this step's, as the host could catch it while the
-// words arrive, fails the check unless it holds this step's report (some words are the same in
-// both: then a mix with the old one is the new report).
+// words arrive, fails the check unless it holds this step's report (a word that is the same in
+// both, such as padding, leaves the mix the new report).
 TEST(StepReport, AReportCaughtHalfWrittenFailsTheCheck) {
   const StepReport before = make_report(stats_of(7), 42);
   const StepReport now = make_report(stats_of(8), 43);
