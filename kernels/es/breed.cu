@@ -35,6 +35,11 @@ static_assert(4 * kQuadsPerWarp == kMutationSegment, "a warp holds one mutation 
 constexpr int kMaxBreedBlock = 512;
 constexpr unsigned kFullWarp = 0xFFFFFFFFu;
 
+// Mutation segments a row holds, padding included: breed_kernel's warps a child.
+__host__ __device__ int row_segments(const EsConstants& c) {
+  return (quads_per_row(c) + kQuadsPerWarp - 1) / kQuadsPerWarp;
+}
+
 __device__ __forceinline__ Quad load_crossed(const float4* a, const float4* b, int q, int cut) {
   const int k0 = 4 * q;
   if (k0 + 4 <= cut) return to_quad(__ldg(a + q));
@@ -88,7 +93,7 @@ __global__ void __launch_bounds__(kMaxBreedBlock) breed_kernel(EsConstants c, Po
   extern __shared__ float deviates[];  // [blockDim.x x kGenesPerThread], then masks [blockDim.x]
   auto* masks = reinterpret_cast<unsigned*>(deviates + blockDim.x * kGenesPerThread);
   const int nq = quads_per_row(c);
-  const int segments = (nq + kQuadsPerWarp - 1) / kQuadsPerWarp;
+  const int segments = row_segments(c);
   const int lane = static_cast<int>(threadIdx.x) % 32;
   // the warp's child and segment (breed_cuda launches a warp for each); the whole warp leaves or stays
   const int w = static_cast<int>(blockIdx.x * (blockDim.x / 32) + threadIdx.x / 32);
@@ -146,8 +151,7 @@ Status init_population_cuda(const EsConstants& c, PopulationView& v, gpu::Stream
 
 Status breed_cuda(const EsConstants& c, PopulationView& v, std::uint32_t g, gpu::Stream stream, int block) {
   const std::size_t shared = static_cast<std::size_t>(block) * (kGenesPerThread + 1) * sizeof(float);
-  const std::int64_t segments = (quads_per_row(c) + kQuadsPerWarp - 1) / kQuadsPerWarp;
-  const std::int64_t warps = c.lambda * segments;  // a warp each
+  const std::int64_t warps = static_cast<std::int64_t>(c.lambda) * row_segments(c);  // a warp each
   if (block < 32 || block % 32 != 0 || block > kMaxBreedBlock) {
     return invalid_argument("breed block = " + std::to_string(block) +
                             " is out of range: must be a multiple of 32 in [32, " + std::to_string(kMaxBreedBlock) +

@@ -87,6 +87,11 @@ EVO_HD int mutation_gap(const EsConstants& c, std::uint32_t g, int j, int s, int
   return genes < static_cast<float>(cap) ? static_cast<int>(genes) : cap;
 }
 
+// The same on the path that fine_gaps picks for the job (the CUDA kernel picks it at launch).
+EVO_HD int mutation_gap(const EsConstants& c, std::uint32_t g, int j, int s, int e, int cap) {
+  return fine_gaps(c) ? mutation_gap<true>(c, g, j, s, e, cap) : mutation_gap<false>(c, g, j, s, e, cap);
+}
+
 // The genes of segment s that lie within L.
 EVO_HD int segment_genes(const EsConstants& c, int s) {
   const int left = c.length - s * kMutationSegment;
@@ -101,7 +106,7 @@ EVO_HD void for_each_mutation(const EsConstants& c, std::uint32_t g, int j, int 
   const int genes = segment_genes(c, s);
   int at = -1;  // the segment's position of the last gene that fired
   for (int e = 0;; ++e) {
-    at += (fine_gaps(c) ? mutation_gap<true>(c, g, j, s, e, genes) : mutation_gap<false>(c, g, j, s, e, genes)) + 1;
+    at += mutation_gap(c, g, j, s, e, genes) + 1;
     if (at >= genes) return;
     fire(s * kMutationSegment + at);
   }

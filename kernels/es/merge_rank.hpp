@@ -42,16 +42,11 @@ EVO_HD int count_below(int n, Get get, T x) {
 inline constexpr int kMaxSortedChunks = 16;
 
 // How many of the `count` offspring sort values in `sorted`, in chunks of `chunk` each sorted on
-// its own (at most kChunks of them), are below x, leaving out chunk `skip` (none if it is -1):
-// the chunks' binary searches run in lockstep, so that their loads overlap.
+// its own (kChunks of them at most, at least two), are below x, leaving out chunk `skip` (none if
+// it is -1): the chunks' binary searches run in lockstep, so that their loads overlap.
 template <int kChunks>
-EVO_HD int count_below_chunks(const std::uint64_t* sorted, int count, int chunk, std::uint64_t x, int skip) {
-  static_assert(kChunks >= 1 && kChunks <= kMaxSortedChunks);
-  if constexpr (kChunks == 1) {  // a plain binary search: the lockstep bookkeeping buys nothing
-    if (skip == 0) return 0;
-    return count_below<false>(
-        count < chunk ? count : chunk, [&](int i) { return sorted[i]; }, x);
-  }
+EVO_HD int count_below_in_lockstep(const std::uint64_t* sorted, int count, int chunk, std::uint64_t x, int skip) {
+  static_assert(kChunks >= 2 && kChunks <= kMaxSortedChunks);
   int lo[kChunks];
   int len[kChunks];
   EVO_UNROLL
@@ -80,6 +75,20 @@ EVO_HD int count_below_chunks(const std::uint64_t* sorted, int count, int chunk,
   EVO_UNROLL
   for (int k = 0; k < kChunks; ++k) below += lo[k] - k * chunk;  // 0 for a chunk past the end or skipped
   return below;
+}
+
+// The same for up to kChunks chunks; one chunk (the fused step's) is a plain binary search, as
+// the lockstep bookkeeping buys nothing there.
+template <int kChunks>
+EVO_HD int count_below_chunks(const std::uint64_t* sorted, int count, int chunk, std::uint64_t x, int skip) {
+  static_assert(kChunks >= 1 && kChunks <= kMaxSortedChunks);
+  if constexpr (kChunks == 1) {
+    if (skip == 0) return 0;
+    return count_below<false>(
+        count < chunk ? count : chunk, [&](int i) { return sorted[i]; }, x);
+  } else {
+    return count_below_in_lockstep<kChunks>(sorted, count, chunk, x, skip);
+  }
 }
 
 // Ranks pool entries first, first + step, ... of replacement a: `sorted` holds the offspring's

@@ -310,7 +310,7 @@ TEST(Mutation, GapsAreGeometricOnBothPaths) {
     constexpr int kCap = 1 << 30;
     std::vector<double> below(std::size(ks), 0.0);
     for (int d = 0; d < kDraws; ++d) {
-      const int gap = fine_gaps(c) ? mutation_gap<true>(c, 1, d, 0, 0, kCap) : mutation_gap<false>(c, 1, d, 0, 0, kCap);
+      const int gap = mutation_gap(c, 1, d, 0, 0, kCap);
       for (std::size_t i = 0; i < std::size(ks); ++i) below[i] += gap < ks[i];
     }
     for (std::size_t i = 0; i < std::size(ks); ++i) {

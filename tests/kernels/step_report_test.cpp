@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "es/replace.hpp"
+#include "snapshot_compare.hpp"
 
 namespace evo::es {
 namespace {
@@ -32,12 +33,7 @@ TEST(StepReport, AWholeReportGivesBackItsStatistics) {
   const GenerationStats s = stats_of(7);
   const StepReport r = make_report(s, 42);
   ASSERT_TRUE(whole(r, 42));
-  const GenerationStats back = reported_stats(r);
-  EXPECT_EQ(back.generation, s.generation);
-  EXPECT_EQ(back.evaluations, s.evaluations);
-  EXPECT_EQ(back.max, s.max);
-  EXPECT_EQ(back.std, s.std);
-  EXPECT_EQ(back.best_ever_generation, s.best_ever_generation);
+  evo::testing::expect_same_stats(reported_stats(r), s, "the report's statistics");
   EXPECT_FALSE(whole(r, 43)) << "another step's report";
 }
 
