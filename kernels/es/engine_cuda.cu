@@ -137,6 +137,7 @@ class CudaEngine final : public Engine {
     }
     EVO_CUDA_RETURN_IF_ERROR(cudaEventCreate(&start_));
     EVO_CUDA_RETURN_IF_ERROR(cudaEventCreate(&stop_));
+    // zeros, the step's scratch included (ReplaceCudaResources)
     EVO_CUDA_RETURN_IF_ERROR(cudaMemsetAsync(arena_, 0, counter.used(), stream_));
     const Champion none = no_champion();
     EVO_CUDA_RETURN_IF_ERROR(cudaMemcpyAsync(view_.champion, &none, sizeof none, cudaMemcpyHostToDevice, stream_));

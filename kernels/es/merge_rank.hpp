@@ -38,31 +38,45 @@ EVO_HD int count_below(int n, Get get, T x) {
   return lo;
 }
 
-// The most chunks of sorted offspring that merge_ranks searches.
+// The most chunks of sorted offspring that merge_rank searches.
 inline constexpr int kMaxSortedChunks = 16;
 
-// How many of the `count` offspring sort values in `sorted`, in chunks of `chunk` each sorted on
-// its own (kChunks of them at most, at least two), are below x, leaving out chunk `skip` (none if
-// it is -1): the chunks' binary searches run in lockstep, so that their loads overlap.
-template <int kChunks>
-EVO_HD int count_below_in_lockstep(const std::uint64_t* sorted, int count, int chunk, std::uint64_t x, int skip) {
-  static_assert(kChunks >= 2 && kChunks <= kMaxSortedChunks);
-  int lo[kChunks];
-  int len[kChunks];
-  EVO_UNROLL
-  for (int k = 0; k < kChunks; ++k) {
-    const int left = count - k * chunk;  // this chunk's values and the later chunks'
-    lo[k] = k * chunk;
-    len[k] = left < 0 || k == skip ? 0 : (left < chunk ? left : chunk);
-  }
+// With several chunks (the grid's step, which reads them from global memory) each search first
+// narrows by samples, every kSampleStride-th value, that the caller keeps in shared memory: sample
+// w of a sorted run of n values is its value at sample_position(w, n), the last of window w.
+inline constexpr int kSampleStride = 8;
+EVO_HD int sample_count(int n) { return (n + kSampleStride - 1) / kSampleStride; }
+EVO_HD int sample_position(int w, int n) {
+  const int end = (w + 1) * kSampleStride;
+  return (end < n ? end : n) - 1;
+}
+
+// How many of `count` offspring sort values in chunks of `chunk` chunk k holds.
+EVO_HD int chunk_size(int count, int chunk, int k) {
+  const int left = count - k * chunk;
+  return left < 0 ? 0 : (left < chunk ? left : chunk);
+}
+
+// Where merge_rank finds the samples of several chunks: chunk k's sample w at
+// chunks[k * sample_count(chunk) + w], and the parents' keys' at
+// parents[w] = parent_key(sample_position(w, parents_in)).
+struct MergeSamples {
+  const std::uint64_t* chunks;
+  const std::uint32_t* parents;
+};
+
+// kRuns binary searches at once, so that their loads overlap: run k narrows [lo[k], lo[k] + len[k])
+// of values at(i), ascending, to the first i where below(at(i)) fails, left in lo[k].
+template <int kRuns, class At, class Below>
+EVO_HD void search_in_lockstep(int (&lo)[kRuns], int (&len)[kRuns], At at, Below below) {
   int searching = 1;
   while (searching) {
     searching = 0;
     EVO_UNROLL
-    for (int k = 0; k < kChunks; ++k) {
+    for (int k = 0; k < kRuns; ++k) {
       if (len[k] == 0) continue;
       const int half = len[k] / 2;
-      if (sorted[lo[k] + half] < x) {
+      if (below(at(lo[k] + half))) {
         lo[k] += half + 1;
         len[k] -= half + 1;
       } else {
@@ -71,48 +85,95 @@ EVO_HD int count_below_in_lockstep(const std::uint64_t* sorted, int count, int c
       searching |= len[k];
     }
   }
-  int below = 0;
-  EVO_UNROLL
-  for (int k = 0; k < kChunks; ++k) below += lo[k] - k * chunk;  // 0 for a chunk past the end or skipped
-  return below;
 }
 
-// The same for up to kChunks chunks; one chunk (the fused step's) is a plain binary search, as
-// the lockstep bookkeeping buys nothing there.
+// How many of the `count` offspring sort values in `sorted`, in chunks of `chunk` each sorted on
+// its own (kChunks of them at most, at least two), are below x, leaving out chunk `skip` (none if
+// it is -1): in every chunk the samples give the one window that can hold the answer, then that
+// window is searched.
 template <int kChunks>
-EVO_HD int count_below_chunks(const std::uint64_t* sorted, int count, int chunk, std::uint64_t x, int skip) {
-  static_assert(kChunks >= 1 && kChunks <= kMaxSortedChunks);
-  if constexpr (kChunks == 1) {
-    if (skip == 0) return 0;
-    return count_below<false>(
-        count < chunk ? count : chunk, [&](int i) { return sorted[i]; }, x);
-  } else {
-    return count_below_in_lockstep<kChunks>(sorted, count, chunk, x, skip);
+EVO_HD int count_below_sampled(const std::uint64_t* sorted, const std::uint64_t* samples, int count, int chunk,
+                               std::uint64_t x, int skip) {
+  static_assert(kChunks >= 2 && kChunks <= kMaxSortedChunks);
+  const int per_chunk = sample_count(chunk);
+  int size[kChunks];
+  int lo[kChunks];
+  int len[kChunks];
+  EVO_UNROLL
+  for (int k = 0; k < kChunks; ++k) {
+    size[k] = k == skip ? 0 : chunk_size(count, chunk, k);
+    lo[k] = k * per_chunk;
+    len[k] = sample_count(size[k]);
   }
+  const auto below = [&](std::uint64_t value) { return value < x; };
+  // windows before the first sample at or above x hold only values below it
+  search_in_lockstep(
+      lo, len, [&](int i) { return samples[i]; }, below);
+  EVO_UNROLL
+  for (int k = 0; k < kChunks; ++k) {
+    const int window = (lo[k] - k * per_chunk) * kSampleStride;
+    const int start = window < size[k] ? window : size[k];
+    lo[k] = k * chunk + start;
+    len[k] = size[k] - start < kSampleStride ? size[k] - start : kSampleStride;
+  }
+  search_in_lockstep(
+      lo, len, [&](int i) { return sorted[i]; }, below);
+  int total = 0;
+  EVO_UNROLL
+  for (int k = 0; k < kChunks; ++k) total += lo[k] - k * chunk;
+  return total;
 }
 
-// Ranks pool entries first, first + step, ... of replacement a: `sorted` holds the offspring's
+// How many of n ascending values get(0), get(1), ... are at or below x, narrowed first by their
+// samples (samples[w] = get(sample_position(w, n))).
+template <class T, class Get>
+EVO_HD int count_at_or_below_sampled(int n, const T* samples, Get get, T x) {
+  const int window = count_below<true>(
+                         sample_count(n), [&](int w) { return samples[w]; }, x) *
+                     kSampleStride;
+  const int start = window < n ? window : n;
+  const int len = n - start < kSampleStride ? n - start : kSampleStride;
+  return start + count_below<true>(
+                     len, [&](int i) { return get(start + i); }, x);
+}
+
+// Ranks pool entry e of replacement a: `sorted` holds the offspring's
 // sort values in chunks of `chunk` (at most kChunks, each sorted ascending),
-// parent_key(i) is parent i's key (ascending in i); rank(r, key, entry) receives each entry's rank.
+// parent_key(i) is parent i's key (ascending in i); rank(r, key, e) receives the entry's rank.
 // An offspring's place among the offspring is its place in its own chunk plus the searches of
-// the others; with one chunk it is where the sort put it.
+// the others; with one chunk it is where the sort put it. One chunk (the fused step's, in shared
+// memory) is searched by plain binary searches and `samples` is not read; several are searched
+// through their samples.
 template <int kChunks, class ParentKey, class Rank>
-EVO_HD void merge_ranks(const ReplaceArgs& a, const std::uint64_t* sorted, int chunk, ParentKey parent_key, int first,
-                        int step, Rank rank) {
-  const int n = a.parents_in + a.offspring_in;
-  for (int e = first; e < n; e += step) {
-    if (e < a.parents_in) {
-      const std::uint32_t k = parent_key(e);
-      rank(e + count_below_chunks<kChunks>(sorted, a.offspring_in, chunk, offspring_sort_value(k, 0), -1), k, e);
+EVO_HD void merge_rank(const ReplaceArgs& a, const std::uint64_t* sorted, int chunk, const MergeSamples& samples,
+                       ParentKey parent_key, int e, Rank rank) {
+  static_assert(kChunks >= 1 && kChunks <= kMaxSortedChunks);
+  const auto offspring_below = [&](std::uint64_t x, int skip) {
+    if constexpr (kChunks == 1) {
+      return skip == 0 ? 0
+                       : count_below<false>(
+                             chunk_size(a.offspring_in, chunk, 0), [&](int i) { return sorted[i]; }, x);
     } else {
-      const int s = e - a.parents_in;  // its place in the sorted chunks
-      const std::uint64_t x = sorted[s];
-      const auto k = static_cast<std::uint32_t>(x >> 32);
-      const int j = static_cast<int>(x & 0xFFFFFFFFu);
-      const int own = s / chunk;
-      const int below = s - own * chunk + count_below_chunks<kChunks>(sorted, a.offspring_in, chunk, x, own);
-      rank(below + count_below<true>(a.parents_in, parent_key, k), k, a.parents_in + j);
+      return count_below_sampled<kChunks>(sorted, samples.chunks, a.offspring_in, chunk, x, skip);
     }
+  };
+  const auto parents_at_or_below = [&](std::uint32_t k) {
+    if constexpr (kChunks == 1) {
+      return count_below<true>(a.parents_in, parent_key, k);
+    } else {
+      return count_at_or_below_sampled(a.parents_in, samples.parents, parent_key, k);
+    }
+  };
+  if (e < a.parents_in) {
+    const std::uint32_t k = parent_key(e);
+    rank(e + offspring_below(offspring_sort_value(k, 0), -1), k, e);
+  } else {
+    const int s = e - a.parents_in;  // its place in the sorted chunks
+    const std::uint64_t x = sorted[s];
+    const auto k = static_cast<std::uint32_t>(x >> 32);
+    const int j = static_cast<int>(x & 0xFFFFFFFFu);
+    const int own = s / chunk;
+    rank(s - own * chunk + offspring_below(x, own) + parents_at_or_below(k), k, a.parents_in + j);
   }
 }
 

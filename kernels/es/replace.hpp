@@ -92,7 +92,7 @@ EVO_HD GenerationStats reported_stats(const StepReport& r) {
 
 // What the CUDA step needs besides the view, set up once per job.
 struct ReplaceCudaResources {
-  void* sort_scratch = nullptr;  // CUB radix-sort temporary storage
+  void* sort_scratch = nullptr;  // CUB radix-sort temporary storage, or the grid step's; zeroed before the first step
   std::uint64_t sort_scratch_bytes = 0;
   bool fused = false;                 // the whole step runs in one block's shared memory
   int grid_blocks = 0;                // otherwise, when > 0: the step runs on a cooperative grid of this many blocks

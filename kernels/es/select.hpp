@@ -67,18 +67,25 @@ struct PairPlan {
   int first, second, cut;
 };
 
-// Pair p of generation g: two roulette draws over the parents' wheel, then the
-// crossover gate and a cut uniform in [1, L - 1]; without crossover cut = L (copies).
-EVO_HD PairPlan plan_pair(const EsConstants& c, std::uint32_t g, int p, const std::uint64_t* prefix,
-                          std::uint64_t total) {
+// Pair p of generation g: two roulette draws on a wheel of `total`, pick(r) the parent that a
+// draw r lands on, then the crossover gate and a cut uniform in [1, L - 1]; without crossover
+// cut = L (copies).
+template <class Pick>
+EVO_HD PairPlan plan_pair(const EsConstants& c, std::uint32_t g, int p, std::uint64_t total, Pick pick) {
   const Draw s = philox_draw(c.seed, g, static_cast<std::uint32_t>(p), 0, Purpose::kSelect);
   const Draw x = philox_draw(c.seed, g, static_cast<std::uint32_t>(p), 0, Purpose::kCrossover);
   PairPlan plan;
-  plan.first = roulette_pick(prefix, c.mu, uniform_below(s.w[0], s.w[1], total));
-  plan.second = roulette_pick(prefix, c.mu, uniform_below(s.w[2], s.w[3], total));
+  plan.first = pick(uniform_below(s.w[0], s.w[1], total));
+  plan.second = pick(uniform_below(s.w[2], s.w[3], total));
   const bool cross = c.length > 1 && x.w[0] < c.crossover_threshold;
   plan.cut = cross ? 1 + static_cast<int>(uniform_below(x.w[1], static_cast<std::uint32_t>(c.length - 1))) : c.length;
   return plan;
+}
+
+// The same on the parents' wheel `prefix`.
+EVO_HD PairPlan plan_pair(const EsConstants& c, std::uint32_t g, int p, const std::uint64_t* prefix,
+                          std::uint64_t total) {
+  return plan_pair(c, g, p, total, [&](std::uint64_t r) { return roulette_pick(prefix, c.mu, r); });
 }
 
 // Writes pair p's two offspring into the plan: child 2p takes genes [0, cut) from the

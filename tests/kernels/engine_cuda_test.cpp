@@ -3,6 +3,7 @@
 // Skips (reported as skipped by ctest) where no CUDA device is present.
 #include <gtest/gtest.h>
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -137,6 +138,45 @@ TEST_F(CudaEngine, HundredGenerationsAreBitIdenticalToTheCpuReference) {
       evo::testing::expect_same_stats(*a, *b, std::string(c.name) + " generation " + std::to_string(g));
     }
     expect_same_snapshot(*cpu->snapshot(), *gpu->snapshot(), std::string(c.name) + " after 100 generations");
+  }
+}
+
+// NaN and +-Inf fitness among the parents (the last ones, so that they stay best first) and the
+// offspring, or everywhere, on each of the step's paths: the CUDA step ranks them last and weighs
+// them as the CPU reference does, bit for bit.
+TEST_F(CudaEngine, NonFiniteFitnessStepsAsOnTheCpu) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const float inf = std::numeric_limits<float>::infinity();
+  const Case paths[] = {{"fused", make("sphere", 5, 100, 100)},
+                        {"grid", make("sphere", 5, 3000, 3001)},
+                        {"grid_most_chunks", make("rastrigin", 3, 5, 16384)},
+                        {"device_sorted", make("rastrigin", 3, 5, 16400)}};
+  for (const Case& c : paths) {
+    for (const bool everywhere : {false, true}) {
+      const std::string what = std::string(c.name) + (everywhere ? ", none finite" : ", some non-finite");
+      auto source = engine_or_die(c.spec, Backend::kCpu);
+      ASSERT_TRUE(source && source->start() && source->evaluate().is_ok());
+      Snapshot s = *source->snapshot();
+      const std::size_t mu = s.parent_fitness.size();
+      for (std::size_t i = everywhere ? 0 : mu - mu / 10 - 1; i < mu; ++i) s.parent_fitness[i] = i % 2 ? nan : -inf;
+      for (std::size_t j = 0; j < s.offspring_fitness.size(); ++j) {
+        if (everywhere || j % 5 == 0) s.offspring_fitness[j] = j % 3 == 0 ? nan : (j % 3 == 1 ? inf : -inf);
+      }
+      auto cpu = engine_or_die(c.spec, Backend::kCpu);
+      auto gpu = engine_or_die(c.spec, Backend::kCuda);
+      ASSERT_TRUE(cpu && gpu);
+      ASSERT_TRUE(cpu->restore(s).is_ok());
+      ASSERT_TRUE(gpu->restore(s).is_ok());
+      for (int g = 1; g <= 3; ++g) {
+        const auto a = cpu->tell();
+        const auto b = gpu->tell();
+        ASSERT_TRUE(a && b);
+        evo::testing::expect_same_stats(*a, *b, what + ", generation " + std::to_string(g));
+        expect_same_snapshot(*cpu->snapshot(), *gpu->snapshot(), what + ", generation " + std::to_string(g));
+        ASSERT_TRUE(cpu->evaluate().is_ok());
+        ASSERT_TRUE(gpu->evaluate().is_ok());
+      }
+    }
   }
 }
 

@@ -53,8 +53,9 @@ Ranked stable_sorted(const std::vector<float>& parents, const std::vector<float>
   return r;
 }
 
-// The same pool ranked by merge_ranks over offspring sorted in chunks of `chunk` (at most
-// kChunks), in `step` interleaved passes (as the grid's blocks stride over the pool).
+// The same pool ranked by merge_rank over offspring sorted in chunks of `chunk` (at most
+// kChunks, searched through their samples when there are several), in `step` interleaved passes
+// (as the grid's blocks stride over the pool).
 template <int kChunks>
 Ranked merged(const std::vector<float>& parents, const std::vector<float>& offspring, int chunk, int step) {
   const int P = static_cast<int>(parents.size());
@@ -70,12 +71,28 @@ Ranked merged(const std::vector<float>& parents, const std::vector<float>& offsp
   r.key.assign(static_cast<std::size_t>(P + Q), 0);
   r.entry.assign(static_cast<std::size_t>(P + Q), -1);
   const auto parent_key = [&](int i) { return descending_key(parents[static_cast<std::size_t>(i)]); };
+  // the samples that the grid's step stages (read only with several chunks)
+  std::vector<std::uint64_t> chunk_samples(static_cast<std::size_t>(kMaxSortedChunks * sample_count(chunk)));
+  for (int k = 0; k * chunk < Q; ++k) {
+    const int size = chunk_size(Q, chunk, k);
+    for (int w = 0; w < sample_count(size); ++w) {
+      chunk_samples[static_cast<std::size_t>(k * sample_count(chunk) + w)] =
+          sorted[static_cast<std::size_t>(k * chunk + sample_position(w, size))];
+    }
+  }
+  std::vector<std::uint32_t> parent_samples(static_cast<std::size_t>(sample_count(P)));
+  for (std::size_t w = 0; w < parent_samples.size(); ++w) {
+    parent_samples[w] = parent_key(sample_position(static_cast<int>(w), P));
+  }
+  const MergeSamples samples{chunk_samples.data(), parent_samples.data()};
   for (int first = 0; first < step; ++first) {
-    merge_ranks<kChunks>(a, sorted.data(), chunk, parent_key, first, step, [&](int rank, std::uint32_t k, int e) {
-      EXPECT_EQ(r.entry[static_cast<std::size_t>(rank)], -1) << "rank " << rank << " given twice";
-      r.key[static_cast<std::size_t>(rank)] = k;
-      r.entry[static_cast<std::size_t>(rank)] = e;
-    });
+    for (int e = first; e < P + Q; e += step) {
+      merge_rank<kChunks>(a, sorted.data(), chunk, samples, parent_key, e, [&](int rank, std::uint32_t k, int entry) {
+        EXPECT_EQ(r.entry[static_cast<std::size_t>(rank)], -1) << "rank " << rank << " given twice";
+        r.key[static_cast<std::size_t>(rank)] = k;
+        r.entry[static_cast<std::size_t>(rank)] = entry;
+      });
+    }
   }
   return r;
 }
@@ -83,7 +100,7 @@ Ranked merged(const std::vector<float>& parents, const std::vector<float>& offsp
 TEST(MergeRank, GivesTheStableSortOfThePoolForAnyChunkingAndStriding) {
   std::mt19937 rng(20261213);
   for (int trial = 0; trial < 400; ++trial) {
-    const int P = std::uniform_int_distribution<int>(0, 40)(rng);
+    const int P = std::uniform_int_distribution<int>(0, 100)(rng);
     const int Q = std::uniform_int_distribution<int>(1, 300)(rng);
     std::vector<float> parents(static_cast<std::size_t>(P));
     std::vector<float> offspring(static_cast<std::size_t>(Q));
@@ -96,7 +113,7 @@ TEST(MergeRank, GivesTheStableSortOfThePoolForAnyChunkingAndStriding) {
     const int most_chunks = (Q + kMaxSortedChunks - 1) / kMaxSortedChunks;  // kMaxSortedChunks chunks
     int sort_width = 1;  // the fused step's chunk: its sort's width, a power of two
     while (sort_width < Q) sort_width *= 2;
-    // one chunk searched as the fused step searches it, then chunks as the grid's are (up to eight)
+    // one chunk searched as the fused step searches it, then chunks as the grid's are, through samples
     struct Chunking {
       int chunk;
       bool one_chunk_search;
