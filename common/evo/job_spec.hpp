@@ -150,7 +150,7 @@ struct JobModel {
   float init_mean, init_sigma;
   float mutation_sigma;
   std::uint64_t crossover_threshold;  // a pair recombines when its 32-bit draw is below this
-  std::uint64_t mutation_threshold;   // a gene mutates when its 32-bit draw is below this
+  std::uint64_t mutation_threshold;   // the rate p as a 32-bit threshold, p x 2^32; 0: no gene mutates
   // the same rate p as the geometric gaps between genes that fire (kernels/es/breed.hpp):
   // 1 / ln(1 - p), for p > 0
   float mutation_gap_scale;

@@ -3,8 +3,8 @@
 // Crossover and mutation are one operator here: both touch every gene of every child
 // once, so fusing them makes breeding a single pass over memory (read the parent's
 // gene, write the child's) instead of two. Work is split into quads of 4 genes, the
-// unit of a 16-byte load; the draws are keyed by gene position (a gene, its quad, its group
-// of four quads), never by thread, so the split changes nothing.
+// unit of a 16-byte load; the draws are keyed by position (a quad, a pair, a mutation
+// segment and its events, a gene), never by thread, so the split changes nothing.
 #pragma once
 
 #include <cstdint>
@@ -60,7 +60,8 @@ EVO_HD_COLD float mutation_deviate(const EsConstants& c, std::uint32_t g, int j,
 // a child's row is cut into segments of kMutationSegment genes, and each segment draws the gaps
 // between its genes that fire: event e of segment s skips gap(e) genes, geometric with
 // P(gap = n) = (1 - p)^n p, and fires the gene after them. That is the distribution of a draw
-// per gene at one draw per event (about p x 512 + 1 a segment) instead of 512.
+// per gene at one draw per event (about p x 512 + 1 a segment) instead of 512; the CUDA warp
+// draws 32 events a round, so at least 32 a segment.
 inline constexpr int kMutationSegment = 512;
 
 // Whether the gaps are drawn from 32 random bits, for a rate below about 2^-12: from 24, the

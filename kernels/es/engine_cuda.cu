@@ -310,7 +310,7 @@ class CudaEngine final : public Engine {
     const auto* from = reinterpret_cast<const volatile std::uint64_t*>(h_report_);
     auto* to = reinterpret_cast<std::uint64_t*>(&r);
     for (std::size_t i = 0; i < sizeof r / sizeof *to; ++i) to[i] = from[i];
-    if (r.sequence != steps_ || r.check != report_check(r)) return std::nullopt;
+    if (!is_report_of(r, steps_)) return std::nullopt;
     return reported_stats(r);
   }
 

@@ -45,7 +45,7 @@ inline constexpr int kMaxSortedChunks = 16;
 // narrows by samples, every kSampleStride-th value, that the caller keeps in shared memory: sample
 // w of a sorted run of n values is its value at sample_position(w, n), the last of window w.
 inline constexpr int kSampleStride = 8;
-EVO_HD int sample_count(int n) { return (n + kSampleStride - 1) / kSampleStride; }
+EVO_HD constexpr int sample_count(int n) { return (n + kSampleStride - 1) / kSampleStride; }
 EVO_HD int sample_position(int w, int n) {
   const int end = (w + 1) * kSampleStride;
   return (end < n ? end : n) - 1;
@@ -137,9 +137,10 @@ EVO_HD int count_at_or_below_sampled(int n, const T* samples, Get get, T x) {
                      len, [&](int i) { return get(start + i); }, x);
 }
 
-// Ranks pool entry e of replacement a: `sorted` holds the offspring's
-// sort values in chunks of `chunk` (at most kChunks, each sorted ascending),
-// parent_key(i) is parent i's key (ascending in i); rank(r, key, e) receives the entry's rank.
+// Ranks parent e of replacement a, or for e >= parents_in the offspring at place e - parents_in
+// of `sorted`, which holds the offspring's sort values in chunks of `chunk` (at most kChunks,
+// each sorted ascending); parent_key(i) is parent i's key (ascending in i). rank(r, key, entry)
+// receives the rank, the key and the pool entry.
 // An offspring's place among the offspring is its place in its own chunk plus the searches of
 // the others; with one chunk it is where the sort put it. One chunk (the fused step's, in shared
 // memory) is searched by plain binary searches and `samples` is not read; several are searched

@@ -369,11 +369,12 @@ __global__ void __launch_bounds__(kStepThreads)
     merge_rank<1>(
         a, sorted, static_cast<int>(l.sort_items), MergeSamples{},
         [&](int i) { return descending_key(old_parent_fitness[i]); }, e,
-        [&](int r, std::uint32_t k, int entry_e) {
+        [&](int r, std::uint32_t k, int pool_entry) {
           key[r] = k;
-          entry[r] = entry_e;
-          fitness[r] = entry_e < a.parents_in ? old_parent_fitness[entry_e] : offspring_fitness[entry_e - a.parents_in];
-          slot[r] = pool_row[entry_e];
+          entry[r] = pool_entry;
+          fitness[r] =
+              pool_entry < a.parents_in ? old_parent_fitness[pool_entry] : offspring_fitness[pool_entry - a.parents_in];
+          slot[r] = pool_row[pool_entry];
         });
   }
   __syncthreads();
@@ -484,8 +485,10 @@ __device__ int roulette_pick_tiled(const std::uint64_t* prefix, int n, int tiles
 
 // grid_step_kernel's barriers, which a block may also pass without waiting (the one that computes
 // the statistics, once nothing after them concerns it): a word of scratch each, zeroed once per
-// job, whose top bit every launch's arrivals flip, leaving the other bits as they were (the
-// cooperative grid barrier of cooperative_groups, with its arrival and its wait apart).
+// job, whose top bit every launch's arrivals flip, leaving the other bits as they were. This is
+// cooperative_groups' grid barrier with its arrival and its wait apart; its own arrive and wait
+// share one word, which a block cannot arrive at twice without waiting in between, hence a word
+// for each barrier.
 enum GridBarrier : int {
   kRanked,
   kMerged,
@@ -545,7 +548,7 @@ __device__ FiniteEnd largest_finite_end(const std::uint64_t* published) {
 
 // The most samples of sorted chunks that the grid's ranking keeps (kept in shared memory, the
 // parents' keys' samples after them).
-constexpr int kGridChunkSamples = kMaxSortedChunks * ((kGridSortChunk + kSampleStride - 1) / kSampleStride);
+constexpr int kGridChunkSamples = kMaxSortedChunks * sample_count(kGridSortChunk);
 
 // grid_step_kernel's scratch in global memory: per-block totals and the ranked pool's fitness and
 // rows.
@@ -621,8 +624,8 @@ __global__ void __launch_bounds__(kStepThreads)
   for (int r = first; r < c.slots; r += step) v.slot_used[r] = 0;
   grid_barrier(g.barriers, kRanked);
 
-  // every block stages the samples, then ranks the entries dealt to it in turn (so that every SM
-  // shares the searches), writing each rank's entry, fitness and row
+  // every block stages the samples, then ranks its share of the pool, writing each rank's entry,
+  // fitness and row
   {
     auto* chunk_samples = reinterpret_cast<std::uint64_t*>(s_step);
     auto* parent_samples = reinterpret_cast<std::uint32_t*>(chunk_samples + kGridChunkSamples);

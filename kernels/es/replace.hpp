@@ -74,6 +74,11 @@ EVO_HD std::uint64_t report_check(const StepReport& r) {
   return h;
 }
 
+// Whether r is all of step `sequence`'s report: its number, and a check that holds over its words.
+EVO_HD bool is_report_of(const StepReport& r, std::uint64_t sequence) {
+  return r.sequence == sequence && r.check == report_check(r);
+}
+
 // The report of `stats` as step `sequence`.
 EVO_HD StepReport make_report(const GenerationStats& stats, std::uint64_t sequence) {
   StepReport r{};

@@ -5,10 +5,12 @@
 
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "es/breed.hpp"
 #include "es/engine.hpp"
+#include "es/replace.hpp"
 #include "snapshot_compare.hpp"
 
 namespace evo::es {
@@ -141,17 +143,31 @@ TEST_F(CudaEngine, HundredGenerationsAreBitIdenticalToTheCpuReference) {
   }
 }
 
+// The three ways the CUDA step runs (replace.cu), and the one a job's step takes on this device.
+enum class StepPath { kFused, kGrid, kDeviceSorted };
+
+StepPath step_path(const JobSpec& spec) {
+  ReplaceCudaResources r;
+  const Status s = prepare_replace_cuda(es_constants(*compile_job(spec)), r);
+  EXPECT_TRUE(s.is_ok()) << s.message();
+  if (r.fused) return StepPath::kFused;
+  return r.grid_blocks > 0 ? StepPath::kGrid : StepPath::kDeviceSorted;
+}
+
 // NaN and +-Inf fitness among the parents (the last ones, so that they stay best first) and the
 // offspring, or everywhere, on each of the step's paths: the CUDA step ranks them last and weighs
 // them as the CPU reference does, bit for bit.
 TEST_F(CudaEngine, NonFiniteFitnessStepsAsOnTheCpu) {
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const float inf = std::numeric_limits<float>::infinity();
-  const Case paths[] = {{"fused", make("sphere", 5, 100, 100)},
-                        {"grid", make("sphere", 5, 3000, 3001)},
-                        {"grid_most_chunks", make("rastrigin", 3, 5, 16384)},
-                        {"device_sorted", make("rastrigin", 3, 5, 16400)}};
-  for (const Case& c : paths) {
+  const std::pair<Case, StepPath> paths[] = {
+      {{"fused", make("sphere", 5, 100, 100)}, StepPath::kFused},
+      {{"grid", make("sphere", 5, 3000, 3001)}, StepPath::kGrid},
+      {{"grid_most_chunks", make("rastrigin", 3, 5, 16384)}, StepPath::kGrid},
+      {{"device_sorted", make("rastrigin", 3, 5, 16400)}, StepPath::kDeviceSorted}};
+  for (const auto& [c, path] : paths) {
+    ASSERT_EQ(step_path(c.spec), path) << c.name
+                                       << ": this device runs the step another way, so the case covers the wrong path";
     for (const bool everywhere : {false, true}) {
       const std::string what = std::string(c.name) + (everywhere ? ", none finite" : ", some non-finite");
       auto source = engine_or_die(c.spec, Backend::kCpu);

@@ -1,6 +1,6 @@
 // The CUDA step's ranking by merge (merge_rank.hpp) against a stable sort of the whole pool,
-// which the CPU reference runs: the same order for any parents (best first), offspring, chunking
-// and striding, ties and non-finite fitness included.
+// which the CPU reference runs: the same order for any parents (best first), offspring and
+// chunking, ties and non-finite fitness included.
 #include "es/merge_rank.hpp"
 
 #include <gtest/gtest.h>
@@ -54,10 +54,9 @@ Ranked stable_sorted(const std::vector<float>& parents, const std::vector<float>
 }
 
 // The same pool ranked by merge_rank over offspring sorted in chunks of `chunk` (at most
-// kChunks, searched through their samples when there are several), in `step` interleaved passes
-// (as the grid's blocks stride over the pool).
+// kChunks, searched through their samples when there are several), each entry ranked once.
 template <int kChunks>
-Ranked merged(const std::vector<float>& parents, const std::vector<float>& offspring, int chunk, int step) {
+Ranked merged(const std::vector<float>& parents, const std::vector<float>& offspring, int chunk) {
   const int P = static_cast<int>(parents.size());
   const int Q = static_cast<int>(offspring.size());
   std::vector<std::uint64_t> sorted(offspring.size());
@@ -85,19 +84,17 @@ Ranked merged(const std::vector<float>& parents, const std::vector<float>& offsp
     parent_samples[w] = parent_key(sample_position(static_cast<int>(w), P));
   }
   const MergeSamples samples{chunk_samples.data(), parent_samples.data()};
-  for (int first = 0; first < step; ++first) {
-    for (int e = first; e < P + Q; e += step) {
-      merge_rank<kChunks>(a, sorted.data(), chunk, samples, parent_key, e, [&](int rank, std::uint32_t k, int entry) {
-        EXPECT_EQ(r.entry[static_cast<std::size_t>(rank)], -1) << "rank " << rank << " given twice";
-        r.key[static_cast<std::size_t>(rank)] = k;
-        r.entry[static_cast<std::size_t>(rank)] = entry;
-      });
-    }
+  for (int e = 0; e < P + Q; ++e) {
+    merge_rank<kChunks>(a, sorted.data(), chunk, samples, parent_key, e, [&](int rank, std::uint32_t k, int entry) {
+      EXPECT_EQ(r.entry[static_cast<std::size_t>(rank)], -1) << "rank " << rank << " given twice";
+      r.key[static_cast<std::size_t>(rank)] = k;
+      r.entry[static_cast<std::size_t>(rank)] = entry;
+    });
   }
   return r;
 }
 
-TEST(MergeRank, GivesTheStableSortOfThePoolForAnyChunkingAndStriding) {
+TEST(MergeRank, GivesTheStableSortOfThePoolForAnyChunking) {
   std::mt19937 rng(20261213);
   for (int trial = 0; trial < 400; ++trial) {
     const int P = std::uniform_int_distribution<int>(0, 100)(rng);
@@ -120,16 +117,13 @@ TEST(MergeRank, GivesTheStableSortOfThePoolForAnyChunkingAndStriding) {
     };
     for (const Chunking ch : {Chunking{sort_width, true}, Chunking{Q, false}, Chunking{most_chunks, false},
                               Chunking{std::max(1, Q / 3), false}}) {
-      const int chunk = ch.chunk;
-      for (int step : {1, 7}) {
-        const Ranked got = ch.one_chunk_search ? merged<1>(parents, offspring, chunk, step)
-                                               : merged<kMaxSortedChunks>(parents, offspring, chunk, step);
-        const std::string where = "trial " + std::to_string(trial) + ": " + std::to_string(P) + " parents, " +
-                                  std::to_string(Q) + " offspring, chunk " + std::to_string(chunk) +
-                                  (ch.one_chunk_search ? " (one-chunk search)" : "") + ", step " + std::to_string(step);
-        ASSERT_EQ(got.entry, want.entry) << where;
-        ASSERT_EQ(got.key, want.key) << where;
-      }
+      const Ranked got = ch.one_chunk_search ? merged<1>(parents, offspring, ch.chunk)
+                                             : merged<kMaxSortedChunks>(parents, offspring, ch.chunk);
+      const std::string where = "trial " + std::to_string(trial) + ": " + std::to_string(P) + " parents, " +
+                                std::to_string(Q) + " offspring, chunk " + std::to_string(ch.chunk) +
+                                (ch.one_chunk_search ? " (one-chunk search)" : "");
+      ASSERT_EQ(got.entry, want.entry) << where;
+      ASSERT_EQ(got.key, want.key) << where;
     }
   }
 }

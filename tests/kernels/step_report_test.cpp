@@ -27,14 +27,12 @@ GenerationStats stats_of(std::int64_t generation) {
   return s;
 }
 
-bool whole(const StepReport& r, std::uint64_t sequence) { return r.sequence == sequence && r.check == report_check(r); }
-
 TEST(StepReport, AWholeReportGivesBackItsStatistics) {
   const GenerationStats s = stats_of(7);
   const StepReport r = make_report(s, 42);
-  ASSERT_TRUE(whole(r, 42));
+  ASSERT_TRUE(is_report_of(r, 42));
   evo::testing::expect_same_stats(reported_stats(r), s, "the report's statistics");
-  EXPECT_FALSE(whole(r, 43)) << "another step's report";
+  EXPECT_FALSE(is_report_of(r, 43)) << "another step's report";
 }
 
 // Each mix of the step before's words and this step's, as the host could catch it while the
@@ -52,7 +50,7 @@ TEST(StepReport, AReportCaughtHalfWrittenFailsTheCheck) {
     auto* s = reinterpret_cast<std::uint64_t*>(&seen);
     for (int i = 0; i < kWords; ++i) s[i] = (fresh >> i) & 1u ? n[i] : b[i];
     const bool is_now = std::memcmp(&seen, &now, sizeof seen) == 0;
-    EXPECT_EQ(whole(seen, 43), is_now) << "words of this step: mask " << fresh;
+    EXPECT_EQ(is_report_of(seen, 43), is_now) << "words of this step: mask " << fresh;
   }
 }
 
