@@ -140,6 +140,8 @@ void for_each_array(S& s, std::uint32_t version, F f) {
   f("velocity", s.velocity);
   f("adam_m", s.adam_m);
   f("adam_v", s.adam_v);
+  if (version < 5) return;
+  f("task_state", s.task_state);
 }
 
 // Version 4's scalars after the stats: the strategy's code and the centre's fitness.

@@ -1,11 +1,11 @@
 // Checkpoint files: an engine's Snapshot on disk, so that a job resumes after a crash
 // exactly as if never interrupted (Engine::restore), on either backend.
 //
-// Format (version 4), every number little-endian, no padding:
+// Format (version 5), every number little-endian, no padding:
 //
 //   offset  size  field
 //        0     8  magic "EVOCKPT1"
-//        8     4  u32 format version (4)
+//        8     4  u32 format version (5)
 //       12     4  u32 reserved, 0
 //       16     8  u64 file size in bytes, this header and the checksum included
 //       24     8  i64 generation
@@ -15,14 +15,17 @@
 //      108     4  u32 strategy: 0 ga, 1 openai-es, 2 pgpe
 //      112     4  f32 stats.center_fitness
 //      116        the arrays of Snapshot, each a u64 element count then its elements
-//                 (i32 or f32, 4 bytes each), in this order: parent_slot, parent_fitness,
-//                 parent_genes, plan_a, plan_b, plan_cut, offspring_slot, offspring_fitness,
-//                 offspring_genes, champion_genes, spare_slot, spare_genes, center, stdev,
-//                 velocity, adam_m, adam_v (the GA's first twelve, the distribution
-//                 strategies' last five; a strategy's others are empty)
+//                 (i32 or f32, 4 bytes each; f64 for task_state), in this order: parent_slot,
+//                 parent_fitness, parent_genes, plan_a, plan_b, plan_cut, offspring_slot,
+//                 offspring_fitness, offspring_genes, champion_genes, spare_slot, spare_genes,
+//                 center, stdev, velocity, adam_m, adam_v, task_state (the GA's first twelve,
+//                 the distribution strategies' next five, a strategy's others empty; then the
+//                 task evaluator's state, empty for tasks that keep none)
 //    end-8     8  u64 XXH3-64 (xxHash 0.8's XXH3_64bits, no seed) of every byte before it
 //
-// Versions 2 and 3 hold GA jobs only, and are still read: version 3 is version 4 without
+// Versions 2 to 4 are still read. Version 4 is version 5 without task_state: a robot job that
+// normalises its observations cannot resume from it (its running statistics are missing), and
+// restore says so. Versions 2 and 3 hold GA jobs only: version 3 is version 4 without
 // the strategy, the centre's fitness (NaN for the GA) and the last five arrays; version 2
 // is version 3 with the FNV-1a (64-bit) of every byte before it in place of XXH3-64, which
 // hashes many times faster. Version 1 held the rows before breeding (a snapshot is taken
@@ -43,7 +46,7 @@
 namespace evo::es {
 
 inline constexpr char kCheckpointMagic[8] = {'E', 'V', 'O', 'C', 'K', 'P', 'T', '1'};
-inline constexpr std::uint32_t kCheckpointVersion = 4;        // what encode_checkpoint writes
+inline constexpr std::uint32_t kCheckpointVersion = 5;        // what encode_checkpoint writes
 inline constexpr std::uint32_t kOldestCheckpointVersion = 2;  // the oldest that decode_checkpoint reads
 
 // The checkpoint file's bytes for a snapshot.

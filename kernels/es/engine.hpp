@@ -52,6 +52,9 @@ struct Snapshot {
   std::vector<float> center;           // [L] the distribution's mean
   std::vector<float> stdev, velocity;  // pgpe: [L] each, the per-gene stds and ClipUp's velocity
   std::vector<float> adam_m, adam_v;   // openai-es: [L] each, Adam's moments (its step count is generation + 1)
+  // the task evaluator's state, which engines neither fill nor restore: its owner does (the robot
+  // tasks' running input statistics, sim::WalkEvaluator::state)
+  std::vector<double> task_state;
 };
 
 // Evaluates genomes for a task this library does not know (the robot tasks of server/sim).

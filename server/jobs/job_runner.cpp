@@ -62,18 +62,19 @@ Expected<RunResult> run_job(const RunSetup& setup, RunHooks& hooks) {
   std::int64_t saved_champion_generation = -1;
   float saved_champion_fitness = 0.0f;
   // the input normalisation of the generation that bred the champion (robot jobs that normalise)
-  ObservationNorm champion_norm;
   const auto note_champion = [&](const es::GenerationStats& s) {
-    if (walk && s.best_ever_generation == s.generation) champion_norm = walk->last_norm();
+    if (walk && s.best_ever_generation == s.generation) walk->note_champion();
   };
   const auto checkpoint = [&](bool final) -> Status {
     auto snap = engine.snapshot();
     if (!snap) return snap.status();
+    if (walk) snap->task_state = walk->state();
     std::string champion;
     const es::Champion& c = snap->champion;
     if (c.slot >= 0 && (final || c.generation != saved_champion_generation || c.fitness != saved_champion_fitness)) {
       champion = format_champion(
-          m, {m.spec, engine.backend(), c.generation, c.fitness, snap->champion_genes, setup.id, champion_norm});
+          m, {m.spec, engine.backend(), c.generation, c.fitness, snap->champion_genes, setup.id,
+                         walk ? walk->champion_norm() : ObservationNorm{}});
       saved_champion_generation = c.generation;
       saved_champion_fitness = c.fitness;
     }
@@ -103,6 +104,7 @@ Expected<RunResult> run_job(const RunSetup& setup, RunHooks& hooks) {
   es::GenerationStats stats{};
   if (setup.resume) {
     EVO_RETURN_IF_ERROR(engine.restore(*setup.resume));
+    if (walk) EVO_RETURN_IF_ERROR(walk->restore(setup.resume->task_state));
     stats = setup.resume->stats;
     saved_champion_generation = setup.resume->champion.generation;  // kept with that checkpoint
     saved_champion_fitness = setup.resume->champion.fitness;

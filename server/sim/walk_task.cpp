@@ -144,21 +144,30 @@ std::vector<double> WalkEvaluator::state() const {
   std::vector<double> s{running_.count()};
   s.insert(s.end(), running_.sum().begin(), running_.sum().end());
   s.insert(s.end(), running_.sum_of_squares().begin(), running_.sum_of_squares().end());
+  s.insert(s.end(), champion_norm_.mean.begin(), champion_norm_.mean.end());
+  s.insert(s.end(), champion_norm_.scale.begin(), champion_norm_.scale.end());
   return s;
 }
 
 Status WalkEvaluator::restore(const std::vector<double>& state) {
-  const std::size_t inputs = static_cast<std::size_t>(running_.inputs());
-  const std::size_t want = model_.walk.normalize_observations ? 1 + 2 * inputs : 0;
-  if (state.size() != want) {
-    return invalid_argument("checkpoint: task_state has " + std::to_string(state.size()) +
-                            " values, the job's input statistics need " + std::to_string(want));
+  const std::size_t n = static_cast<std::size_t>(running_.inputs());
+  const bool normalise = model_.walk.normalize_observations;
+  if (normalise ? state.size() != 1 + 2 * n && state.size() != 1 + 4 * n : !state.empty()) {
+    return invalid_argument(
+        "checkpoint: task_state has " + std::to_string(state.size()) + " values, the job's input statistics need " +
+        (normalise ? std::to_string(1 + 2 * n) + " or, with a champion, " + std::to_string(1 + 4 * n) : "none"));
   }
-  if (want == 0) return Status::ok();
-  running_.assign(state[0],
-                  std::vector<double>(state.begin() + 1, state.begin() + 1 + static_cast<std::ptrdiff_t>(inputs)),
-                  std::vector<double>(state.begin() + 1 + static_cast<std::ptrdiff_t>(inputs), state.end()));
+  if (!normalise) return Status::ok();
+  const auto part = [&](std::size_t i) {
+    return state.begin() + static_cast<std::ptrdiff_t>(1 + i * n);
+  };
+  running_.assign(state[0], std::vector<double>(part(0), part(1)), std::vector<double>(part(1), part(2)));
   norm_ = running_.norm();
+  champion_norm_ = {};
+  if (state.size() == 1 + 4 * n) {
+    champion_norm_.mean.assign(part(2), part(3));
+    champion_norm_.scale.assign(part(3), part(4));
+  }
   return Status::ok();
 }
 

@@ -68,9 +68,14 @@ class WalkEvaluator final : public es::TaskEvaluator {
   // The input normalisation the last evaluation ran with (empty without walk.normalize_observations):
   // what a champion of that generation is replayed with.
   const ObservationNorm& last_norm() const { return last_norm_; }
+  // The caller says that the last evaluation bred the champion: its normalisation becomes the champion's,
+  // what the champion file records.
+  void note_champion() { champion_norm_ = last_norm_; }
+  const ObservationNorm& champion_norm() const { return champion_norm_; }
 
-  // The running input statistics, as numbers for a checkpoint (count, then the sums, then the sums of
-  // squares; empty without normalisation), and their restoration, which refuses another size.
+  // The running input statistics and the champion's normalisation, as numbers for a checkpoint (the
+  // count, the sums, the sums of squares, then the champion's means and scales, none before a champion;
+  // empty without normalisation), and their restoration, which refuses another size.
   std::vector<double> state() const;
   Status restore(const std::vector<double>& state);
 
@@ -82,6 +87,7 @@ class WalkEvaluator final : public es::TaskEvaluator {
   ObservationStats running_;                   // every evaluation's inputs so far
   ObservationNorm norm_;                       // what running_ gives: the next evaluation's
   ObservationNorm last_norm_;                  // the last evaluation's
+  ObservationNorm champion_norm_;              // the evaluation's that bred the champion
   std::vector<ObservationStats> robot_stats_;  // [robots] one evaluation's, reused
   std::unique_ptr<LockstepPool> pool_;
   std::unique_ptr<control::ShardController> controllers_;  // the placement's

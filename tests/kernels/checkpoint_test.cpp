@@ -10,6 +10,7 @@
 #include <cstring>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <set>
 #include <string>
 #include <utility>
@@ -160,6 +161,7 @@ struct SmallCheckpoint {
     EXPECT_TRUE(e->start());
     for (int g = 0; g < 5; ++g) EXPECT_TRUE(e->step());
     snapshot = *e->snapshot();
+    snapshot.task_state = {3.0, -0.0, 1e-300, std::numeric_limits<double>::quiet_NaN()};  // the task's, opaque here
     EXPECT_TRUE(write_checkpoint(path, snapshot).is_ok());
     std::ifstream in(path, std::ios::binary);
     bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
@@ -191,8 +193,8 @@ TEST(Checkpoint, EveryFlippedByteIsRefusedNamingTheFile) {
   foreign[0] = 'X';
   EXPECT_NE(k.refusal(foreign).find("is not an evo checkpoint"), std::string::npos);
   std::string future = k.bytes;
-  future[8] = 5;
-  EXPECT_NE(k.refusal(future).find("format version 5, which this build does not read: must be 2 to 4"),
+  future[8] = 6;
+  EXPECT_NE(k.refusal(future).find("format version 6, which this build does not read: must be 2 to 5"),
             std::string::npos)
       << k.refusal(future);
   std::string before_breeding_in_start = k.bytes;  // version 1 held the rows before breeding
@@ -207,24 +209,29 @@ std::uint64_t word_at(const std::string& bytes, std::size_t offset) {
   return w;
 }
 
-TEST(Checkpoint, NewFilesAreVersion4WithAnXxh3ChecksumAndReadBackBitForBit) {
+TEST(Checkpoint, NewFilesAreVersion5WithAnXxh3ChecksumAndReadBackBitForBit) {
   // XXH3-64 of no bytes, as xxHash 0.8 defines it (its output is frozen from 0.8 on)
   ASSERT_EQ(XXH3_64bits("", 0), 0x2D06800538D394C2ull);
   const SmallCheckpoint k;
   ASSERT_EQ(k.bytes.compare(0, 8, "EVOCKPT1"), 0);
-  EXPECT_EQ(word_at(k.bytes, 8) & 0xFFFFFFFFu, 4u);
+  EXPECT_EQ(word_at(k.bytes, 8) & 0xFFFFFFFFu, 5u);
   EXPECT_EQ(word_at(k.bytes, 108) & 0xFFFFFFFFu, 0u);  // the GA's strategy code
   EXPECT_EQ(word_at(k.bytes, 16), k.bytes.size());
   const std::size_t n = k.bytes.size() - 8;
   EXPECT_EQ(word_at(k.bytes, n), XXH3_64bits(k.bytes.data(), n));
   const auto back = read_checkpoint(k.path);
   ASSERT_TRUE(back) << back.status().message();
-  expect_same_snapshot(k.snapshot, *back, "version 4 read back");
+  expect_same_snapshot(k.snapshot, *back, "version 5 read back");
+  // the task's state is the last array: its count, then its doubles' bits, then the checksum
+  ASSERT_EQ(word_at(k.bytes, n - 8 * 5), 4u);
+  EXPECT_EQ(word_at(k.bytes, n - 8 * 4), 0x4008000000000000ull);  // 3.0
+  EXPECT_EQ(word_at(k.bytes, n - 8 * 3), 0x8000000000000000ull);  // -0.0
 }
 
-// A checkpoint of format version 2 or 3 as checkpoint.hpp documents them, written here field by field:
-// version 4's layout without the strategy, the centre's fitness and the last five arrays, with FNV-1a (64-bit)
-// as version 2's checksum and XXH3-64 as version 3's.
+// A checkpoint of format version 2, 3 or 4 as checkpoint.hpp documents them, written here field by
+// field: version 4 is version 5 without task_state; version 3 is version 4 without the strategy, the
+// centre's fitness and the five arrays after spare_genes; version 2's checksum is FNV-1a (64-bit),
+// the others' XXH3-64.
 class OldVersionFile {
  public:
   OldVersionFile(const Snapshot& s, std::uint32_t version) {
@@ -246,7 +253,12 @@ class OldVersionFile {
     u32(static_cast<std::uint32_t>(s.stats.best_entry));
     f32(s.stats.best_ever);
     u64(static_cast<std::uint64_t>(s.stats.best_ever_generation));
-    EXPECT_EQ(bytes_.size(), 108u);  // the documented offset of the arrays
+    EXPECT_EQ(bytes_.size(), 108u);  // the documented offset of the strategy code (version 4 on)
+    if (version >= 4) {
+      EXPECT_EQ(s.strategy, evo::Strategy::kGa);
+      u32(0);  // the GA's strategy code
+      f32(s.stats.center_fitness);
+    }
     array(s.parent_slot);
     array(s.parent_fitness);
     array(s.parent_genes);
@@ -259,6 +271,13 @@ class OldVersionFile {
     array(s.champion_genes);
     array(s.spare_slot);
     array(s.spare_genes);
+    if (version >= 4) {
+      array(s.center);
+      array(s.stdev);
+      array(s.velocity);
+      array(s.adam_m);
+      array(s.adam_v);
+    }
     const std::uint64_t size = bytes_.size() + 8;
     for (int b = 0; b < 8; ++b) bytes_[16 + static_cast<std::size_t>(b)] = static_cast<char>(size >> (8 * b));
     u64(version == 2 ? fnv1a64(bytes_) : XXH3_64bits(bytes_.data(), bytes_.size()));
@@ -304,19 +323,23 @@ class OldVersionFile {
   std::string bytes_;
 };
 
-TEST(Checkpoint, Version2And3FilesAreStillRead) {
+TEST(Checkpoint, Version2To4FilesAreStillRead) {
   // the FNV-1a of the test against its published values
   ASSERT_EQ(OldVersionFile::fnv1a64(""), 0xcbf29ce484222325ull);
   ASSERT_EQ(OldVersionFile::fnv1a64("a"), 0xaf63dc4c8601ec8cull);
   ASSERT_EQ(OldVersionFile::fnv1a64("foobar"), 0x85944171f73967e8ull);
   const SmallCheckpoint k;
-  for (const std::uint32_t version : {2u, 3u}) {
+  Snapshot without_task_state = k.snapshot;  // what the older versions cannot hold
+  without_task_state.task_state.clear();
+  const std::size_t task_state_bytes = 8 + 8 * k.snapshot.task_state.size();
+  for (const std::uint32_t version : {2u, 3u, 4u}) {
     const std::string file = OldVersionFile(k.snapshot, version).bytes();
-    ASSERT_EQ(file.size() + 8 + 5 * 8, k.bytes.size());  // version 4 adds 8 bytes of scalars and 5 empty arrays
+    // version 4 adds 8 bytes of scalars and 5 empty arrays (a GA's), version 5 the task's state
+    ASSERT_EQ(file.size() + (version < 4 ? 8 + 5 * 8 : 0) + task_state_bytes, k.bytes.size()) << version;
     ASSERT_EQ(k.refusal(file), "") << "version " << version;
     const auto back = read_checkpoint(k.path);
     ASSERT_TRUE(back) << back.status().message();
-    expect_same_snapshot(k.snapshot, *back, "version " + std::to_string(version) + " read");
+    expect_same_snapshot(without_task_state, *back, "version " + std::to_string(version) + " read");
   }
 
   const std::string old = OldVersionFile(k.snapshot, 2).bytes();

@@ -70,6 +70,7 @@ inline void expect_same_snapshot(const es::Snapshot& a, const es::Snapshot& b, c
   EVO_EXPECT_SAME_BITS(velocity);
   EVO_EXPECT_SAME_BITS(adam_m);
   EVO_EXPECT_SAME_BITS(adam_v);
+  EVO_EXPECT_SAME_BITS(task_state);
   EXPECT_EQ(std::memcmp(&a.champion, &b.champion, sizeof a.champion), 0) << what << ": champion differs";
   expect_same_stats(a.stats, b.stats, what);
 }

@@ -351,7 +351,7 @@ TEST_F(Evod, StoppedAndKilledServerResumesTheJobToTheSameEnd) {
   expect_champion_matches(evod, id, ref);
 }
 
-// A job of each distribution strategy stopped mid-run resumes from its checkpoint (format version 4) and serves
+// A job of each distribution strategy stopped mid-run resumes from its checkpoint and serves
 // the in-process run's history, the centre's fitness included, and champion.
 TEST_F(Evod, DistributionStrategyJobsResumeAfterAStopAndServeTheInProcessRun) {
   for (const char* strategy : {"openai-es", "pgpe"}) {
@@ -576,6 +576,74 @@ TEST_F(Evod, GoalJobRunsEveryTrialAndItsChampionReplaysToItsFitness) {
   spec.mutable_es()->set_population(4);
   spec.mutable_budget()->set_generations(2);
   run_robot_job(evod, spec, 4 * 3);
+}
+
+// A walk job that normalises its observations, stopped mid-run and resumed, serves the history and champion of
+// the same job run straight through: the running input statistics and the champion's normalisation live in the
+// checkpoint, so the generations after the restart see the inputs scaled as they would have been.
+TEST_F(Evod, NormalisingWalkJobResumesWithItsInputStatistics) {
+  v1::JobSpec spec;
+  spec.set_task("walk");
+  spec.set_backend("cpu");
+  spec.set_seed(5);
+  spec.mutable_walk()->set_robot("quadruped");
+  spec.mutable_walk()->set_hidden(3);
+  spec.mutable_walk()->set_seconds(1.0f);
+  spec.mutable_walk()->set_normalize_observations(true);
+  spec.mutable_es()->set_strategy("openai-es");
+  spec.mutable_es()->set_population(8);
+  spec.mutable_budget()->set_generations(60);
+  const std::vector<std::string> flags = {"--checkpoint-every", "2", "--checkpoint-seconds", "0",
+                                          "--worker-threads",   "2"};
+  std::string straight_id;
+  std::vector<v1::GenerationReport> straight;
+  Download straight_champion;
+  {
+    EvodProcess evod(state() + "-straight", flags);
+    ASSERT_TRUE(evod.start());
+    straight_id = submit(evod, spec).id();
+    const Watched all = watch(evod, straight_id, 0);
+    ASSERT_TRUE(all.status.ok()) << all.status.error_message();
+    ASSERT_EQ(all.records.back().state(), v1::JOB_STATE_SUCCEEDED) << all.records.back().message();
+    straight = all.reports;
+    straight_champion = download(evod, straight_id);
+  }
+  std::string id;
+  {
+    EvodProcess evod(state(), flags);
+    ASSERT_TRUE(evod.start());
+    id = submit(evod, spec).id();
+    const v1::Job running = wait_for(evod, id, [](const v1::Job& j) { return j.generation() >= 5; });
+    ASSERT_FALSE(is_final(running)) << "the job ended before it could be stopped: make it longer";
+    EXPECT_EQ(evod.stop(SIGTERM), 0);
+  }
+  EvodProcess evod(state(), flags);
+  ASSERT_TRUE(evod.start());
+  const Watched all = watch(evod, id, 0);
+  ASSERT_TRUE(all.status.ok()) << all.status.error_message();
+  ASSERT_EQ(all.records.back().state(), v1::JOB_STATE_SUCCEEDED) << all.records.back().message();
+  ASSERT_EQ(all.reports.size(), straight.size());
+  for (std::size_t g = 0; g < straight.size(); ++g) {
+    const v1::GenerationReport& a = all.reports[g];
+    const v1::GenerationReport& b = straight[g];
+    EXPECT_TRUE(a.generation() == b.generation() && same_bits(a.max(), b.max()) && same_bits(a.mean(), b.mean()) &&
+                same_bits(a.center_fitness(), b.center_fitness()) && a.physics_steps() == b.physics_steps() &&
+                a.falls() == b.falls())
+        << "generation " << g << ": resumed max " << a.max() << " mean " << a.mean() << ", straight max " << b.max()
+        << " mean " << b.mean();
+  }
+  const auto resumed = parse_champion(download(evod, id).bytes, "resumed");
+  const auto reference = parse_champion(straight_champion.bytes, "straight");
+  ASSERT_TRUE(resumed && reference);
+  EXPECT_TRUE(same_bits(resumed->fitness, reference->fitness));
+  EXPECT_EQ(resumed->generation, reference->generation);
+  EXPECT_EQ(resumed->genes, reference->genes);
+  ASSERT_FALSE(reference->norm.mean.empty());
+  EXPECT_EQ(resumed->norm.mean, reference->norm.mean);
+  EXPECT_EQ(resumed->norm.scale, reference->norm.scale);
+  const auto replayed = replay_champion(*resumed, "");
+  ASSERT_TRUE(replayed) << replayed.status().message();
+  EXPECT_TRUE(replayed->identical);
 }
 
 // bytes of a ByteBuffer
