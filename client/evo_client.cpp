@@ -318,31 +318,16 @@ Expected<v1::JobSpec> load_job_file(const std::string& path) {
   return spec;
 }
 
-std::vector<std::string> preset_names() { return {"humanoid-walk", "humanoid-goal", "sphere"}; }
-
 Expected<v1::JobSpec> preset(std::string_view name) {
-  v1::JobSpec spec;
-  if (name == "humanoid-walk" || name == "humanoid-goal") {
-    // the paper's humanoid walk with its ES parameters (the spec's defaults)
-    spec.set_name(std::string(name));
-    spec.set_task("walk");
-    spec.mutable_walk()->set_robot("humanoid");
-    if (name == "humanoid-goal") {
-      // the goal task on the same humanoid: three destinations 2-5 m away, sensed only by bearing and distance
-      spec.set_task("goal");
-      spec.mutable_goal()->set_trials(3);
-    }
-    return spec;
+  const auto job = preset_job_file(name);
+  if (!job) {
+    std::string known;
+    for (const auto& n : preset_names()) known += (known.empty() ? "" : ", ") + n;
+    return invalid_argument("unknown preset \"" + std::string(name) + "\"; the presets are: " + known);
   }
-  if (name == "sphere") {
-    spec.set_name("sphere");
-    spec.set_task("sphere");
-    spec.mutable_budget()->set_generations(200);
-    return spec;
-  }
-  std::string known;
-  for (const auto& n : preset_names()) known += (known.empty() ? "" : ", ") + n;
-  return invalid_argument("unknown preset \"" + std::string(name) + "\"; the presets are: " + known);
+  auto spec = parse_job_json(*job);
+  if (!spec) return internal_error("preset " + std::string(name) + ": " + spec.status().message());
+  return spec;
 }
 
 Expected<v1::JobSpec> build_job_spec(const std::string& job_file, const std::string& preset_name,

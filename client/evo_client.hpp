@@ -146,7 +146,10 @@ Expected<v1::JobSpec> load_job_file(const std::string& path);
 // The names `preset()` knows, in the order the help lists them.
 std::vector<std::string> preset_names();
 
-// A named job spec; an unknown name is an error that lists the known ones.
+// The text of a preset's job file (client/presets/NAME.json, compiled in), or nullopt for another name.
+std::optional<std::string_view> preset_job_file(std::string_view name);
+
+// A named job spec: its job file parsed; an unknown name is an error that lists the known ones.
 Expected<v1::JobSpec> preset(std::string_view name);
 
 // The spec `evoctl submit` sends: the job file or the preset (at most one of them; neither: an empty

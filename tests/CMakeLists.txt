@@ -41,7 +41,7 @@ target_link_libraries(sim_test PRIVATE evo_sim)
 evo_add_test(client_test client/evoctl_evod_test.cpp client/evoctl_test.cpp client/job_spec_doc_test.cpp)
 target_link_libraries(client_test PRIVATE evo_client)
 target_compile_definitions(client_test PRIVATE EVOD_PATH="$<TARGET_FILE:evod>" EVOCTL_PATH="$<TARGET_FILE:evoctl>"
-  EVO_DOCS_DIR="${PROJECT_SOURCE_DIR}/docs")
+  EVO_DOCS_DIR="${PROJECT_SOURCE_DIR}/docs" EVO_PRESETS_DIR="${PROJECT_SOURCE_DIR}/client/presets")
 add_dependencies(client_test evod evoctl)
 if(EVO_HAVE_CUDA)
   evo_add_test(kernels_cuda_test kernels/distribution_engine_cuda_test.cpp kernels/elman_cuda_test.cpp

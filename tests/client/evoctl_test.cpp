@@ -117,10 +117,12 @@ JobModel compiled_preset(std::string_view name) {
   return *m;
 }
 
-TEST(Presets, HumanoidWalkIsThePapersWalk) {
-  const JobModel m = compiled_preset("humanoid-walk");
+TEST(Presets, PaperHumanoidWalkIsThePapersWalk) {
+  const JobModel m = compiled_preset("paper-humanoid-walk");
   EXPECT_EQ(m.kind, TaskKind::kWalk);
   EXPECT_EQ(m.robot->name, "humanoid");
+  EXPECT_EQ(m.strategy, Strategy::kGa);
+  EXPECT_EQ(m.walk.fitness, WalkFitness::kDistance);
   EXPECT_EQ(m.controller.hidden, 16);
   EXPECT_EQ(m.walk.seconds, 10.0);
   EXPECT_EQ(m.walk.control_every, 2);
@@ -128,9 +130,46 @@ TEST(Presets, HumanoidWalkIsThePapersWalk) {
   EXPECT_EQ(m.lambda, 100);
   EXPECT_EQ(m.spec.es().crossover_rate(), 0.7f);
   EXPECT_EQ(m.spec.es().mutation_rate(), 0.01f);
+  EXPECT_FALSE(m.walk.normalize_observations);
+  EXPECT_EQ(m.walk.clock_hz, 0.0);
+  EXPECT_EQ(m.walk.action_smoothing, 1.0);
   EXPECT_EQ(m.generations, 100);
   EXPECT_EQ(m.seed, 1u);
-  EXPECT_EQ(spec_summary(*preset("humanoid-walk"), 0), "walk, humanoid, 16 hidden, 100 x 100 generations");
+  EXPECT_EQ(spec_summary(*preset("paper-humanoid-walk"), 0), "walk, humanoid, 16 hidden, 100 x 100 generations");
+}
+
+// The walking recipes: a distribution strategy on the walking fitness, with normalised inputs, a clock, smoothed
+// actions, perturbed starts and a centre that starts near zero (a controller that holds the initial pose).
+TEST(Presets, WalkingPresetsRunTheWalkingRecipe) {
+  for (const char* name : {"humanoid-walk", "humanoid-goal", "quadruped-walk"}) {
+    SCOPED_TRACE(name);
+    const JobModel m = compiled_preset(name);
+    EXPECT_TRUE(is_robot_task(m.kind));
+    EXPECT_EQ(m.strategy, Strategy::kOpenAiEs);
+    EXPECT_EQ(m.walk.fitness, WalkFitness::kWalking);
+    EXPECT_TRUE(m.walk.normalize_observations);
+    EXPECT_GT(m.walk.clock_hz, 0.0);
+    EXPECT_LT(m.walk.action_smoothing, 1.0);
+    EXPECT_GT(m.walk.start_noise.joint_angle, 0.0);
+    EXPECT_EQ(m.spec.init(), "normal");
+    EXPECT_LE(m.init_sigma, 0.05f);
+  }
+  EXPECT_EQ(compiled_preset("humanoid-walk").robot->name, "humanoid");
+  EXPECT_EQ(compiled_preset("humanoid-goal").kind, TaskKind::kGoal);
+  EXPECT_EQ(compiled_preset("quadruped-walk").robot->name, "quadruped");
+}
+
+// Each preset is its job file under client/presets, as a user would submit it.
+TEST(Presets, EachPresetIsItsJobFile) {
+  ASSERT_FALSE(preset_names().empty());
+  for (const std::string& name : preset_names()) {
+    const auto from_file = load_job_file(std::string(EVO_PRESETS_DIR) + "/" + name + ".json");
+    ASSERT_TRUE(from_file) << from_file.status().message();
+    const auto named = preset(name);
+    ASSERT_TRUE(named) << named.status().message();
+    EXPECT_EQ(named->SerializeAsString(), from_file->SerializeAsString()) << name;
+    EXPECT_EQ(named->name(), name);
+  }
 }
 
 TEST(Presets, SphereIs30DimensionsFor200Generations) {
@@ -147,7 +186,7 @@ TEST(Presets, HumanoidGoalIsTheGoalTaskWithThreeTrials) {
   EXPECT_EQ(m.robot->name, "humanoid");
   EXPECT_EQ(m.destinations.size(), 3u);
   EXPECT_EQ(m.spec.goal().min_distance(), 2.0f);
-  EXPECT_EQ(spec_summary(*preset("humanoid-goal"), 0), "goal, humanoid, 16 hidden, 100 x 100 generations");
+  EXPECT_EQ(spec_summary(*preset("humanoid-goal"), 0), "goal, humanoid, 16 hidden, 256 x 300 generations");
 }
 
 TEST(Presets, AnUnknownPresetListsTheKnownOnes) {
