@@ -117,8 +117,10 @@ constexpr std::pair<const char*, Strategy> kStrategyParts[] = {
 std::vector<std::string_view> unused_parts(std::string_view task, std::string_view strategy) {
   std::vector<std::string_view> parts;
   if (task == "walk") {
-    parts = {"goal"};
-  } else if (task != "goal") {
+    parts = {"goal", "dimensions"};  // a robot's genome length is its controller's
+  } else if (task == "goal") {
+    parts = {"dimensions"};
+  } else {
     parts = {"walk", "goal", "physics"};
   }
   for (const auto& [part, owner] : kStrategyParts) {

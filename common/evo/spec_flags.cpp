@@ -36,7 +36,7 @@ std::string argument_name(const SpecField& f) {
 }
 
 // The flag's help: what it does, then its default, and its limit unless the argument name lists the choices:
-// "mu: parents kept each generation. Default 100; in [2, 16777216]".
+// "ga: mu, parents kept each generation; openai-es, pgpe: samples each generation (even). Default 100; in [2, 16777216]".
 std::string help_of(const SpecField& f) {
   std::vector<std::string> details;
   if (!f.rule->default_value().empty()) details.push_back("default " + f.rule->default_value());

@@ -275,7 +275,7 @@ TEST(Flags, TheHelpShowsEachFieldsDefaultAndLimit) {
   flags.add_to(app);
   const std::string help = app.help();
   EXPECT_NE(help.find("--population INT"), std::string::npos) << help;
-  EXPECT_NE(help.find("mu: parents kept each generation. Default 100; in [2, 16777216]"), std::string::npos) << help;
+  EXPECT_NE(help.find("ga: mu, parents kept each generation; openai-es, pgpe: samples each generation (even). Default 100; in [2, 16777216]"), std::string::npos) << help;
   EXPECT_NE(help.find("--shaping {minmax,rank}"), std::string::npos) << help;
   EXPECT_NE(help.find("simulated seconds per episode. Default 10; in (0, 3600] s"), std::string::npos) << help;
   EXPECT_NE(help.find("upper gene bound (unset: the task's box). Finite and in [-1e18, 1e18]"), std::string::npos)

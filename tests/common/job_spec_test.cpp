@@ -124,7 +124,8 @@ TEST(JobSpec, TheCompiledSpecStatesTheWholeJobAndCompilesToItself) {
       ASSERT_TRUE(m) << task << ": " << m.status().message();
       for (const SpecField& f : spec_fields()) {
         const std::string part = f.parents.empty() ? "" : f.parents.front()->name();
-        const bool used = of_strategy(f.path, strategy) &&
+        const bool robot = std::string(task) != "sphere";
+        const bool used = of_strategy(f.path, strategy) && !(robot && f.path == "dimensions") &&
                           (part.empty() || part == "es" || part == "budget" ||
                            (std::string(task) != "sphere" && (part == "walk" || part == "physics")) ||
                            (std::string(task) == "goal" && part == "goal"));
