@@ -68,7 +68,9 @@ WalkParams walk_params(const v1::WalkSpec& spec) {
           .start_noise = start_noise(n.joint_angle(), n.joint_speed(), n.push_speed(), n.push_at()),
           .clock_hz = w.clock_hz(),
           .action_smoothing = w.action_smoothing(),
-          .normalize_observations = w.normalize_observations()};
+          .normalize_observations = w.normalize_observations(),
+          .actuation = from_name(w.actuation(), kActuationNames).value_or(Actuation::kVelocity),
+          .position_gain = w.position_gain()};
 }
 
 WalkCheck walk_check(const v1::WalkSpec& spec) {

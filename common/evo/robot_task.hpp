@@ -48,6 +48,14 @@ enum class WalkFitness {
 inline constexpr std::pair<const char*, WalkFitness> kWalkFitnessNames[] = {{"distance", WalkFitness::kDistance},
                                                                             {"walking", WalkFitness::kWalking}};
 
+// What an action asks of its joint (walk.actuation).
+enum class Actuation {
+  kVelocity,  // the paper's: a x the joint's speed limit
+  kPosition,  // an angle between the joint's limits (0: the initial pose), reached at position_gain
+};
+inline constexpr std::pair<const char*, Actuation> kActuationNames[] = {{"velocity", Actuation::kVelocity},
+                                                                        {"position", Actuation::kPosition}};
+
 // How an individual's episodes combine (walk.aggregate).
 enum class Aggregate {
   kMean,   // their mean, summed in episode order
@@ -95,6 +103,8 @@ struct WalkParams {
   double clock_hz;              // the clock input's frequency; 0: no clock
   double action_smoothing;      // the fraction of the way actions move to the outputs each control step
   bool normalize_observations;  // whether sensors are normalised by their running statistics
+  Actuation actuation;          // what an action asks of its joint
+  double position_gain;         // position actuation: joint speed asked per radian to go, 1/s
 };
 
 // Normalised inputs are clipped to +-this many standard deviations.

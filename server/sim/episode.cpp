@@ -257,6 +257,7 @@ Status Episode::advance(RobotWorld& world, std::span<const float> outputs, std::
                         const StepObserver& observe) {
   if (!running_) return internal_error("Episode::advance: the episode is over");
   const WalkParams& p = *setup_.walk;
+  std::span<const float> actions = outputs;
   if (p.action_smoothing < 1.0) {
     // a first-order low-pass from the last actions toward the outputs (as apply_actions reads them)
     const float alpha = static_cast<float>(p.action_smoothing);
@@ -264,10 +265,10 @@ Status Episode::advance(RobotWorld& world, std::span<const float> outputs, std::
       const float y = std::isnan(outputs[i]) ? 0.0f : std::clamp(outputs[i], -1.0f, 1.0f);
       actions_[i] += alpha * (y - actions_[i]);
     }
-    EVO_RETURN_IF_ERROR(world.apply_actions(actions_));
-  } else {
-    EVO_RETURN_IF_ERROR(world.apply_actions(outputs));
+    actions = actions_;
   }
+  EVO_RETURN_IF_ERROR(p.actuation == Actuation::kPosition ? world.apply_position_targets(actions, p.position_gain)
+                                                           : world.apply_actions(actions));
   const EpisodeStart* start = setup_.start;
   const double fall_height = p.fall_height_fraction * start_height_;
   for (int k = 0; k < p.control_every && world.step_count() < total_; ++k) {

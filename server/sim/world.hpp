@@ -114,6 +114,10 @@ class RobotWorld {
   // Sets each motor's target velocity to action * max_speed (actions clamped to [-1, 1], NaN read as
   // 0), with at most the motor's torque; actions must hold exactly actuator_count() floats.
   Status apply_actions(std::span<const float> actions);
+  // Position actuation: action a asks for the angle a * hi (a >= 0) or -a * lo (a < 0) of its joint's limits
+  // [lo, hi], and the motor's target velocity is position_gain * (that angle - the joint's), within
+  // +-max_speed and with at most the motor's torque; clamping and NaN as apply_actions.
+  Status apply_position_targets(std::span<const float> actions, double position_gain);
 
   // Advances one dt: contacts found at the current state, one ODE step, contacts found again for the
   // sensors; a non-finite world is left as it is; fails without a ThreadPhysics or when ODE runs out of memory.
@@ -193,6 +197,7 @@ class RobotWorld {
  private:
   struct State;
   RobotWorld(std::unique_ptr<State> state, const PhysicsParams& params);
+  Status wrong_action_count(std::size_t given) const;
 
   std::unique_ptr<State> s_;
   PhysicsParams params_;

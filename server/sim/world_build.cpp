@@ -162,6 +162,8 @@ Expected<RobotWorld> RobotWorld::create(const RobotModel& model, const PhysicsPa
       m.axis = static_cast<int>(k);
       m.max_speed = d.max_speed;
       m.max_torque = d.max_torque * params.torque_scale;
+      m.lo = d.lo;
+      m.hi = d.hi;
       // stops (hi first: ODE keeps lo <= hi), the torque limit, and a zero target velocity
       if (m.universal) {
         const bool first = m.axis == 0;

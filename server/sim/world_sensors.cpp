@@ -11,6 +11,29 @@
 
 namespace evo::sim {
 
+namespace {
+
+// A motor's joint angle and rate, rad and rad/s.
+struct DofState {
+  double angle;
+  double rate;
+};
+
+DofState dof_state(const MotorDof& d) {
+  if (d.universal) {
+    double a1 = 0.0;
+    double a2 = 0.0;
+    dJointGetUniversalAngles(d.joint, &a1, &a2);
+    return {d.axis == 0 ? a1 : a2,
+            d.axis == 0 ? dJointGetUniversalAngle1Rate(d.joint) : dJointGetUniversalAngle2Rate(d.joint)};
+  }
+  return {dJointGetHingeAngle(d.joint), dJointGetHingeAngleRate(d.joint)};
+}
+
+float action_value(float a) { return std::isnan(a) ? 0.0f : std::clamp(a, -1.0f, 1.0f); }
+
+}  // namespace
+
 Status RobotWorld::read_sensors(std::span<float> out) const {
   const SensorLayout& l = s_->layout;
   if (out.size() != static_cast<std::size_t>(l.count)) {
@@ -19,21 +42,9 @@ Status RobotWorld::read_sensors(std::span<float> out) const {
   }
   // joint angles and rates, DOF order
   for (std::size_t i = 0; i < s_->dofs.size(); ++i) {
-    const MotorDof& d = s_->dofs[i];
-    double angle = 0.0;
-    double rate = 0.0;
-    if (d.universal) {
-      double a1 = 0.0;
-      double a2 = 0.0;
-      dJointGetUniversalAngles(d.joint, &a1, &a2);
-      angle = d.axis == 0 ? a1 : a2;
-      rate = d.axis == 0 ? dJointGetUniversalAngle1Rate(d.joint) : dJointGetUniversalAngle2Rate(d.joint);
-    } else {
-      angle = dJointGetHingeAngle(d.joint);
-      rate = dJointGetHingeAngleRate(d.joint);
-    }
-    out[l.angles + i] = static_cast<float>(angle);
-    out[l.rates + i] = static_cast<float>(rate);
+    const DofState d = dof_state(s_->dofs[i]);
+    out[l.angles + i] = static_cast<float>(d.angle);
+    out[l.rates + i] = static_cast<float>(d.rate);
   }
   // torso: gravity direction (world -z) and angular velocity, both in the torso frame; height
   dBodyID torso = s_->bodies[s_->torso];
@@ -51,15 +62,28 @@ Status RobotWorld::read_sensors(std::span<float> out) const {
 }
 
 Status RobotWorld::apply_actions(std::span<const float> actions) {
-  if (actions.size() != s_->dofs.size()) {
-    return invalid_argument("apply_actions: " + std::to_string(actions.size()) + " floats given, the robot has " +
-                            std::to_string(s_->dofs.size()) + " actuators");
-  }
+  if (actions.size() != s_->dofs.size()) return wrong_action_count(actions.size());
   for (std::size_t i = 0; i < actions.size(); ++i) {
-    const float a = std::isnan(actions[i]) ? 0.0f : std::clamp(actions[i], -1.0f, 1.0f);
-    s_->set_motor(s_->dofs[i], static_cast<double>(a) * s_->dofs[i].max_speed);
+    s_->set_motor(s_->dofs[i], static_cast<double>(action_value(actions[i])) * s_->dofs[i].max_speed);
   }
   return Status::ok();
+}
+
+Status RobotWorld::apply_position_targets(std::span<const float> actions, double position_gain) {
+  if (actions.size() != s_->dofs.size()) return wrong_action_count(actions.size());
+  for (std::size_t i = 0; i < actions.size(); ++i) {
+    const MotorDof& d = s_->dofs[i];
+    const double a = action_value(actions[i]);
+    const double target = a >= 0.0 ? a * d.hi : -a * d.lo;
+    const double speed = position_gain * (target - dof_state(d).angle);
+    s_->set_motor(d, std::clamp(speed, -d.max_speed, d.max_speed));
+  }
+  return Status::ok();
+}
+
+Status RobotWorld::wrong_action_count(std::size_t given) const {
+  return invalid_argument("apply_actions: " + std::to_string(given) + " floats given, the robot has " +
+                          std::to_string(s_->dofs.size()) + " actuators");
 }
 
 }  // namespace evo::sim

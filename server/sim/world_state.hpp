@@ -54,6 +54,7 @@ struct MotorDof {
   int axis = 0;  // 0 or 1 (universal joints)
   double max_speed = 0.0;
   double max_torque = 0.0;  // already scaled by PhysicsParams::torque_scale
+  double lo = 0.0, hi = 0.0;  // the joint's limits, rad
 };
 
 // every ODE handle and buffer of one world; created once, reused by each episode

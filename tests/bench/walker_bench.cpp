@@ -174,8 +174,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "walker_bench: task = \"%s\" is not a robot task (walk, goal)\n", model->spec.task().c_str());
     return 2;
   }
-  fmt::print("walker_bench: {}, {}, {} genes, {} evaluated per generation, seed {}\n", model->spec.task(),
-             model->robot->name, model->length, model->lambda, model->seed);
+  fmt::print("walker_bench: {}, {}, {}, {} genes, {} evaluated per generation, seed {}\n", model->spec.task(),
+             model->robot->name, model->spec.es().strategy(), model->length, model->lambda, model->seed);
 
   evo::jobs::RunSetup setup;
   setup.model = *model;

@@ -130,6 +130,7 @@ TEST(Presets, PaperHumanoidWalkIsThePapersWalk) {
   EXPECT_EQ(m.lambda, 100);
   EXPECT_EQ(m.spec.es().crossover_rate(), 0.7f);
   EXPECT_EQ(m.spec.es().mutation_rate(), 0.01f);
+  EXPECT_EQ(m.walk.actuation, Actuation::kVelocity);
   EXPECT_FALSE(m.walk.normalize_observations);
   EXPECT_EQ(m.walk.clock_hz, 0.0);
   EXPECT_EQ(m.walk.action_smoothing, 1.0);
@@ -138,8 +139,8 @@ TEST(Presets, PaperHumanoidWalkIsThePapersWalk) {
   EXPECT_EQ(spec_summary(*preset("paper-humanoid-walk"), 0), "walk, humanoid, 16 hidden, 100 x 100 generations");
 }
 
-// The walking recipes: a distribution strategy on the walking fitness, with normalised inputs, a clock, smoothed
-// actions, perturbed starts and a centre that starts near zero (a controller that holds the initial pose).
+// The walking recipes: a distribution strategy on the walking fitness, with position actuation, normalised inputs,
+// a clock, smoothed actions, perturbed starts and a centre near zero (a controller that holds the initial pose).
 TEST(Presets, WalkingPresetsRunTheWalkingRecipe) {
   for (const char* name : {"humanoid-walk", "humanoid-goal", "quadruped-walk"}) {
     SCOPED_TRACE(name);
@@ -147,6 +148,7 @@ TEST(Presets, WalkingPresetsRunTheWalkingRecipe) {
     EXPECT_TRUE(is_robot_task(m.kind));
     EXPECT_EQ(m.strategy, Strategy::kOpenAiEs);
     EXPECT_EQ(m.walk.fitness, WalkFitness::kWalking);
+    EXPECT_EQ(m.walk.actuation, Actuation::kPosition);
     EXPECT_TRUE(m.walk.normalize_observations);
     EXPECT_GT(m.walk.clock_hz, 0.0);
     EXPECT_LT(m.walk.action_smoothing, 1.0);

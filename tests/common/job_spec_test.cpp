@@ -207,6 +207,9 @@ TEST(JobSpec, EveryDefaultPassesItsRuleAndEveryChoiceIsKnown) {
   EXPECT_EQ(choices("backend"), names(kBackendNames));
   EXPECT_EQ(choices("walk.placement"), names(kPlacementNames));
   EXPECT_EQ(choices("physics.stepper"), names(kStepperNames));
+  EXPECT_EQ(choices("walk.fitness"), names(kWalkFitnessNames));
+  EXPECT_EQ(choices("walk.aggregate"), names(kAggregateNames));
+  EXPECT_EQ(choices("walk.actuation"), names(kActuationNames));
   for (const std::string& task : choices("task")) {
     v1::JobSpec s;
     s.set_task(task);

@@ -68,6 +68,58 @@ TEST_F(EpisodeTest, HardBiasedLegsFallAndEndTheEpisodeEarly) {
   std::cout << "biased genome: fell after " << r->seconds << " s, distance " << r->distance << " m\n";
 }
 
+// Position actuation: a zero controller asks every joint for the initial pose and so holds the humanoid up
+// from every perturbed start, those that topple it under velocity actuation included, where zero keeps each
+// joint where the perturbation left it.
+TEST_F(EpisodeTest, PositionActuationHoldsTheInitialPoseFromPerturbedStartsThatVelocityActuationFallsFrom) {
+  auto w = RobotWorld::create(humanoid_, physics_params({}));
+  ASSERT_TRUE(w);
+  const std::vector<float> g(static_cast<std::size_t>(net_.genome_length()), 0.0f);
+  const StartNoise noise{.joint_angle = 0.05, .joint_speed = 0.1, .push_speed = 0.0, .push_at = 0.0};  // the presets'
+
+  WalkParams p = episode_of(10.0);
+  p.fitness = WalkFitness::kWalking;  // a fall is leaving the walking check's upright bounds
+  int velocity_falls = 0;
+  for (int start = 0; start < 8; ++start) {
+    const EpisodeStart s = draw_start(noise, w->dof(), 0.005, 1, 0, start);
+    p.actuation = Actuation::kVelocity;
+    auto held = walk_episode(*w, net_, g.data(), p, &s);
+    ASSERT_TRUE(held) << held.status().message();
+    velocity_falls += held->fell;
+    std::cout << "start " << start << ": velocity " << (held->fell ? "fell after " : "stood ") << held->seconds
+              << " s\n";
+    p.actuation = Actuation::kPosition;
+    auto servoed = walk_episode(*w, net_, g.data(), p, &s);
+    ASSERT_TRUE(servoed) << servoed.status().message();
+    EXPECT_FALSE(servoed->fell) << "start " << start << ": fell after " << servoed->seconds << " s";
+    EXPECT_GT(servoed->gait.min_height_fraction, 0.95) << "start " << start;
+  }
+  EXPECT_GE(velocity_falls, 1);  // of 8: the starts matter (two of them fell when this was written)
+}
+
+// Position actuation turns a joint to the angle its action names, between the joint's limits: +1 the upper
+// limit, -1 the lower, 0 the initial angle.
+TEST_F(EpisodeTest, PositionTargetsAreTheJointLimitsScaledByTheAction) {
+  // the quadruped's hips, limits [-1, 1] rad, fast enough to reach a target in the time given
+  auto w = RobotWorld::create(quadruped_, physics_params({}));
+  ASSERT_TRUE(w);
+  const SensorLayout layout = quadruped_.sensor_layout();
+  std::vector<float> sensors(static_cast<std::size_t>(quadruped_.sensor_count()));
+  for (const float a : {0.5f, -0.25f, 0.0f}) {
+    w->reset();
+    const std::vector<float> actions(static_cast<std::size_t>(w->dof()), a);
+    for (int step = 0; step < 200; ++step) {  // 1 s
+      ASSERT_TRUE(w->apply_position_targets(actions, 10.0).is_ok());
+      ASSERT_TRUE(w->step().is_ok());
+    }
+    ASSERT_TRUE(w->read_sensors(sensors).is_ok());
+    for (int d = 0; d < 4; ++d) {  // the hips come first
+      EXPECT_NEAR(sensors[static_cast<std::size_t>(layout.angles + d)], a, 0.05) << "action " << a << ", DOF " << d;
+    }
+  }
+  EXPECT_EQ(w->apply_position_targets(std::vector<float>(3, 0.0f), 10.0).code(), StatusCode::kInvalidArgument);
+}
+
 // a world poisoned mid-episode (a push of NaN velocity) ends it with NaN fitness, no crash
 TEST_F(EpisodeTest, BlowUpGivesNanFitness) {
   auto w = RobotWorld::create(humanoid_, physics_params({}));

@@ -83,6 +83,7 @@ class PhysicsTest : public ::testing::Test {
   std::int64_t messages_at_start_ = 0;
   std::int64_t expected_messages_ = 0;
   const RobotModel humanoid_ = shipped_robot("humanoid");
+  const RobotModel quadruped_ = shipped_robot("quadruped");
 };
 
 }  // namespace evo::testing
