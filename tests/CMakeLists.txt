@@ -38,7 +38,8 @@ add_dependencies(evod_test evod evoctl)
 evo_add_test(sim_test server/episode_test.cpp server/gait_report_test.cpp server/lockstep_pool_test.cpp server/walk_task_test.cpp
   server/world_test.cpp)
 target_link_libraries(sim_test PRIVATE evo_sim)
-evo_add_test(client_test client/evoctl_evod_test.cpp client/evoctl_test.cpp client/job_spec_doc_test.cpp)
+evo_add_test(client_test client/champion_doc_test.cpp client/evoctl_evod_test.cpp client/evoctl_test.cpp
+  client/job_spec_doc_test.cpp)
 target_link_libraries(client_test PRIVATE evo_client)
 target_compile_definitions(client_test PRIVATE EVOD_PATH="$<TARGET_FILE:evod>" EVOCTL_PATH="$<TARGET_FILE:evoctl>"
   EVO_DOCS_DIR="${PROJECT_SOURCE_DIR}/docs" EVO_PRESETS_DIR="${PROJECT_SOURCE_DIR}/client/presets")

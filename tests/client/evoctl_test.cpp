@@ -188,7 +188,7 @@ TEST(Presets, HumanoidGoalIsTheGoalTaskWithThreeTrials) {
   EXPECT_EQ(m.robot->name, "humanoid");
   EXPECT_EQ(m.destinations.size(), 3u);
   EXPECT_EQ(m.spec.goal().min_distance(), 2.0f);
-  EXPECT_EQ(spec_summary(*preset("humanoid-goal"), 0), "goal, humanoid, 16 hidden, 256 x 300 generations");
+  EXPECT_EQ(spec_summary(*preset("humanoid-goal"), 0), "goal, humanoid, 16 hidden, 128 x 300 generations");
 }
 
 TEST(Presets, AnUnknownPresetListsTheKnownOnes) {
