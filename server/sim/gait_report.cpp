@@ -128,12 +128,8 @@ std::vector<std::string> walking_failures(const EpisodeResult& r, const WalkChec
 
 Expected<GaitReport> gait_report(const JobModel& m, const std::vector<float>& genome, const ObservationNorm& norm) {
   if (!is_robot_task(m.kind)) return invalid_argument("a gait report needs a robot task (walk, goal)");
-  EVO_RETURN_IF_ERROR(init_ode_process());
   std::optional<ThreadPhysics> physics;
-  if (ThreadPhysics::current() == nullptr) {
-    physics.emplace();
-    EVO_RETURN_IF_ERROR(physics->status());
-  }
+  EVO_RETURN_IF_ERROR(use_ode_on_this_thread(physics));
   auto world = RobotWorld::create(*m.robot, m.physics);
   if (!world) return world.status();
   GaitReport report;

@@ -108,4 +108,11 @@ ThreadPhysics::~ThreadPhysics() {
 
 ThreadPhysics* ThreadPhysics::current() { return t_physics; }
 
+Status use_ode_on_this_thread(std::optional<ThreadPhysics>& guard) {
+  EVO_RETURN_IF_ERROR(init_ode_process());
+  if (ThreadPhysics::current() != nullptr) return Status::ok();
+  guard.emplace();
+  return guard->status();
+}
+
 }  // namespace evo::sim

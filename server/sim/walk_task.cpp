@@ -54,12 +54,8 @@ Expected<PlacementChoice> choose_placement(const JobModel& m, Backend backend) {
     return choice;
   }
   // a standing robot's physics step, and one Elman step of the job's network, on this thread
-  EVO_RETURN_IF_ERROR(init_ode_process());
   std::optional<ThreadPhysics> physics;
-  if (ThreadPhysics::current() == nullptr) {
-    physics.emplace();
-    EVO_RETURN_IF_ERROR(physics->status());
-  }
+  EVO_RETURN_IF_ERROR(use_ode_on_this_thread(physics));
   auto world = RobotWorld::create(*m.robot, m.physics);
   if (!world) return world.status();
   const std::vector<float> zero_actions(static_cast<std::size_t>(world->dof()), 0.0f);

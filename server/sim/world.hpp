@@ -23,6 +23,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 
@@ -73,6 +74,10 @@ class ThreadPhysics {
   std::shared_ptr<detail::StepThreading> threading_;
   bool registered_ = false;
 };
+
+// Makes sure the calling thread may use ODE for a while: the process set up (init_ode_process) and, where the
+// thread has no guard yet, one made in `guard`, which the caller keeps for as long as it uses ODE.
+Status use_ode_on_this_thread(std::optional<ThreadPhysics>& guard);
 
 // Bounds of a sane body state: beyond them a world counts as blown up and is no longer stepped,
 // because ODE aborts the process on some huge states (a body at 1e150 rad/s fails an internal
