@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <stdlib.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -161,9 +162,14 @@ TEST(Presets, WalkingPresetsRunTheWalkingRecipe) {
   EXPECT_EQ(compiled_preset("quadruped-walk").robot->name, "quadruped");
 }
 
-// Each preset is its job file under client/presets, as a user would submit it.
+// Each preset is its job file under client/presets, as a user would submit it, and every file there is a preset.
 TEST(Presets, EachPresetIsItsJobFile) {
   ASSERT_FALSE(preset_names().empty());
+  const std::vector<std::string> names = preset_names();
+  for (const auto& e : std::filesystem::directory_iterator(EVO_PRESETS_DIR)) {
+    EXPECT_NE(std::find(names.begin(), names.end(), e.path().stem().string()), names.end())
+        << e.path() << " is not compiled in: add it to EVO_PRESETS in client/CMakeLists.txt";
+  }
   for (const std::string& name : preset_names()) {
     const auto from_file = load_job_file(std::string(EVO_PRESETS_DIR) + "/" + name + ".json");
     ASSERT_TRUE(from_file) << from_file.status().message();
