@@ -18,7 +18,10 @@ configure_file(presets.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/presets.cpp @ONLY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${EVO_PRESET_FILES})
 target_sources(evo_client PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/presets.cpp)
 
-# evoctl: the command-line client of evod. It links the simulation (evo_replay) on purpose, for
-# `evoctl replay` only, and nothing of the server's jobs, store or rpc (evo_server)
+add_subdirectory(dashboard)
+
+# evoctl: the command-line client of evod, and its dashboard. It links the simulation (evo_replay) on purpose,
+# for `evoctl replay` and the dashboard's replays only, and nothing of the server's jobs, store or rpc
+# (evo_server)
 add_executable(evoctl evoctl.cpp)
-target_link_libraries(evoctl PRIVATE evo_client evo_replay evo_progress CLI11::CLI11)
+target_link_libraries(evoctl PRIVATE evo_client evo_dashboard evo_replay evo_progress CLI11::CLI11)

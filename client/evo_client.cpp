@@ -123,8 +123,38 @@ grpc::Status Client::get_history(const std::string& id, std::int64_t from_genera
   }
 }
 
+void WatchStop::stop() {
+  std::lock_guard lock(mutex_);
+  stopped_ = true;
+  if (context_ != nullptr) context_->TryCancel();
+  stopped_cv_.notify_all();
+}
+
+bool WatchStop::stopped() const {
+  std::lock_guard lock(mutex_);
+  return stopped_;
+}
+
+bool WatchStop::open(grpc::ClientContext* context) {
+  std::lock_guard lock(mutex_);
+  if (stopped_) return false;
+  context_ = context;
+  return true;
+}
+
+void WatchStop::close() {
+  std::lock_guard lock(mutex_);
+  context_ = nullptr;
+}
+
+bool WatchStop::wait(std::chrono::milliseconds delay) {
+  std::unique_lock lock(mutex_);
+  return !stopped_cv_.wait_for(lock, delay, [&] { return stopped_; });
+}
+
 grpc::Status Client::watch_job(const std::string& id, std::int64_t from_generation, const WatchCallbacks& callbacks,
-                               const RetryPolicy& retry) {
+                               const RetryPolicy& retry, WatchStop* stop) {
+  const grpc::Status stopped(grpc::StatusCode::CANCELLED, "the watch of " + id + " was stopped");
   std::int64_t next = from_generation;  // the first report still wanted
   bool connected_once = false;          // a stream that never opened is not reconnected: the address is wrong
   bool final_seen = false;
@@ -132,6 +162,7 @@ grpc::Status Client::watch_job(const std::string& id, std::int64_t from_generati
   auto delay = retry.first_delay;
   for (;;) {
     grpc::ClientContext context;
+    if (stop != nullptr && !stop->open(&context)) return stopped;
     v1::WatchJobRequest request;
     request.set_id(id);
     request.set_from_generation(next);
@@ -151,7 +182,9 @@ grpc::Status Client::watch_job(const std::string& id, std::int64_t from_generati
       if (callbacks.on_event) callbacks.on_event(event);
     }
     grpc::Status status = reader->Finish();
+    if (stop != nullptr) stop->close();
     if (status.ok() && final_seen) return status;
+    if (stop != nullptr && stop->stopped()) return stopped;
 
     // the stream broke: the server went away, or it ended the stream before the job did
     const bool broken = status.error_code() == grpc::StatusCode::UNAVAILABLE ||
@@ -169,7 +202,10 @@ grpc::Status Client::watch_job(const std::string& id, std::int64_t from_generati
       return status;
     }
     if (callbacks.on_reconnect) callbacks.on_reconnect(status, failures);
-    std::this_thread::sleep_for(delay);
+    if (stop == nullptr)
+      std::this_thread::sleep_for(delay);
+    else if (!stop->wait(delay))
+      return stopped;
     delay = std::min(delay * 2, retry.max_delay);
   }
 }

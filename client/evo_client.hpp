@@ -7,10 +7,12 @@
 #include <grpcpp/grpcpp.h>
 
 #include <chrono>
+#include <condition_variable>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -47,6 +49,26 @@ struct WatchCallbacks {
   std::function<void(const grpc::Status& status, int attempt)> on_reconnect;
 };
 
+// Ends a watch_job() from another thread: its stream is cancelled, a wait to reconnect is cut short, and
+// watch_job returns CANCELLED. stop() may come before, during or after the watch; once stopped, it stays so.
+class WatchStop {
+ public:
+  void stop();
+  bool stopped() const;
+
+ private:
+  friend class Client;
+  // the watch's calls: the context of its stream in flight (null between streams), and its waits
+  bool open(grpc::ClientContext* context);  // false: stopped already
+  void close();
+  bool wait(std::chrono::milliseconds delay);  // false: stopped during the wait
+
+  mutable std::mutex mutex_;
+  std::condition_variable stopped_cv_;
+  grpc::ClientContext* context_ = nullptr;
+  bool stopped_ = false;
+};
+
 // A connection to one evod: an insecure channel, connected lazily, and the Evo stub.
 class Client {
  public:
@@ -74,9 +96,10 @@ class Client {
 
   // WatchJob from `from_generation` until the stream ends after a final state. When the stream breaks
   // (UNAVAILABLE, or an end before any final state) it reconnects from the generation after the last
-  // report seen; returns the status of the last attempt (OK when the job reached a final state).
+  // report seen; returns the status of the last attempt (OK when the job reached a final state), or
+  // CANCELLED once `stop` (when given) is stopped.
   grpc::Status watch_job(const std::string& id, std::int64_t from_generation, const WatchCallbacks& callbacks,
-                         const RetryPolicy& retry = {});
+                         const RetryPolicy& retry = {}, WatchStop* stop = nullptr);
 
   // DownloadChampion: the header goes to `header`, then each chunk of the file to `on_data`;
   // when `on_data` returns false the stream is cancelled and CANCELLED is returned.

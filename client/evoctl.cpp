@@ -19,6 +19,9 @@
 #include <string>
 #include <vector>
 
+#include "dashboard/page.hpp"
+#include "dashboard/server.hpp"
+#include "evo/atomic_file.hpp"
 #include "evo/champion.hpp"
 #include "evo/progress.hpp"
 #include "evo_client.hpp"
@@ -368,34 +371,77 @@ int main(int argc, char** argv) {
   // replay
   std::string champion_file;
   std::string trajectory_path;
+  std::string html_path;
   {
     CLI::App* sub = app.add_subcommand("replay", "re-simulate a champion file here (no server) and check its fitness");
     sub->add_option("FILE", champion_file, "champion file")->required();
     sub->add_option("--trajectory", trajectory_path,
                     "walk champion: write body poses per frame (CSV, docs/PHYSICS.md)");
+    sub->add_option("--html", html_path,
+                    "walk champion: write one self-contained HTML page that shows it walking in 3D, with its gait "
+                    "report (opens in a browser with no server and no network)");
     add_common(sub, common);  // --server is accepted for uniformity and ignored: a replay is local
     sub->callback([&] {
       command = [&] {
         const auto champion = evo::read_champion(champion_file);
         if (!champion) return fail(champion.status());
-        const auto r = evo::replay_champion(*champion, trajectory_path);
+        const auto model = evo::compile_job(champion->spec);
+        if (!model) return fail(model.status());
+        if (!html_path.empty() && model->kind == evo::TaskKind::kAnalytic)
+          return fail(evo::invalid_argument("--html: the 3D replay shows a robot; this champion's task is " +
+                                            champion->spec.task()));
+        if (!html_path.empty() && !evo::dashboard::page_built())
+          return fail(evo::failed_precondition(std::string("--html: ") + evo::dashboard::kPageMissing));
+        const auto r = evo::replay_champion(*champion);
         if (!r) return fail(r.status());
+        const std::int64_t frames = r->motion ? r->motion->frames() : 0;
+        if (!trajectory_path.empty() && r->motion) {
+          if (evo::Status s = evo::write_trajectory_csv(*model->robot, *r->motion, trajectory_path); !s.is_ok())
+            return fail(s);
+        }
+        if (!html_path.empty() && r->motion) {
+          const std::string page = evo::dashboard::replay_page(evo::replay_scene_json(*champion, *model, *r));
+          if (evo::Status s = evo::write_file_atomically(html_path, page); !s.is_ok()) return fail(s);
+        }
         if (common.json) {
           fmt::print(
               "{{\"task\":\"{}\",\"generation\":{},\"fitness\":{},\"recorded_fitness\":{},\"identical\":{},"
               "\"frames\":{},\"gait\":{}}}\n",
               champion->spec.task(), champion->generation, json_number(r->fitness), json_number(champion->fitness),
-              r->identical, r->frames, r->gait ? evo::sim::gait_report_json(*r->gait) : "null");
+              r->identical, frames, r->gait ? evo::sim::gait_report_json(*r->gait) : "null");
         } else {
           fmt::print("replay: {} from generation {}: fitness {}, recorded {}: {}\n", champion->spec.task(),
                      champion->generation, r->fitness, champion->fitness, r->identical ? "identical" : "DIFFERENT");
-          if (r->frames > 0) fmt::print("trajectory: {} frames written to {}\n", r->frames, trajectory_path);
-          if (r->gait) {
-            const auto model = evo::compile_job(champion->spec);
-            if (model) fmt::print("{}", evo::sim::gait_report_text(*r->gait, model->check));
-          }
+          if (!trajectory_path.empty() && r->motion)
+            fmt::print("trajectory: {} frames written to {}\n", frames, trajectory_path);
+          if (!html_path.empty() && r->motion) fmt::print("3D replay: {}\n", html_path);
+          if (r->gait) fmt::print("{}", evo::sim::gait_report_text(*r->gait, model->check));
         }
         return r->identical ? evo::client::kExitOk : evo::client::kExitError;
+      };
+    });
+  }
+
+  // dashboard
+  std::string listen_address = std::string(evo::dashboard::kDefaultListen);
+  int max_connections = evo::dashboard::ServerOptions().max_connections;
+  {
+    CLI::App* sub = app.add_subcommand(
+        "dashboard", "serve the web dashboard of evod's jobs on this machine: live plots, the champion in 3D");
+    add_common(sub, common);
+    sub->add_option("--listen", listen_address, "host:port to serve the page on (port 0: any free port)")
+        ->capture_default_str();
+    sub->add_option("--max-connections", max_connections,
+                    "requests served at once, open pages' live streams included")
+        ->capture_default_str()
+        ->check(CLI::Range(4, 65536));
+    sub->callback([&] {
+      command = [&] {
+        auto options = evo::dashboard::parse_listen(listen_address);
+        if (!options) return fail(options.status());
+        options->max_connections = max_connections;
+        const std::string server = evo::client::server_address(common.server);
+        return evo::dashboard::run_dashboard([server] { return evo::client::connect(server); }, *options, server);
       };
     });
   }

@@ -44,6 +44,19 @@ target_link_libraries(client_test PRIVATE evo_client)
 target_compile_definitions(client_test PRIVATE EVOD_PATH="$<TARGET_FILE:evod>" EVOCTL_PATH="$<TARGET_FILE:evoctl>"
   EVO_DOCS_DIR="${PROJECT_SOURCE_DIR}/docs" EVO_PRESETS_DIR="${PROJECT_SOURCE_DIR}/client/presets")
 add_dependencies(client_test evod evoctl)
+evo_add_test(dashboard_test dashboard/dashboard_test.cpp)
+target_link_libraries(dashboard_test PRIVATE evo_dashboard PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
+target_compile_definitions(dashboard_test PRIVATE EVOD_PATH="$<TARGET_FILE:evod>")
+add_dependencies(dashboard_test evod)
+# the page in a real browser against a real evod (Debian's chromium, playwright-core from the page's packages);
+# exit code 77 (no browser) shows as skipped
+if(EVO_HAVE_DASHBOARD_PAGE)
+  add_test(NAME DashboardE2E.ThePageShowsAJobLiveItsChampionWalkingAndReplaysOffline
+    COMMAND ${EVO_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/dashboard_e2e.mjs)
+  set_tests_properties(DashboardE2E.ThePageShowsAJobLiveItsChampionWalkingAndReplaysOffline PROPERTIES
+    SKIP_RETURN_CODE 77 TIMEOUT 300
+    ENVIRONMENT "EVOD=$<TARGET_FILE:evod>;EVOCTL=$<TARGET_FILE:evoctl>;EVO_WEB_DIR=${PROJECT_SOURCE_DIR}/client/dashboard/web;EVO_SCREENSHOTS=${CMAKE_CURRENT_BINARY_DIR}/dashboard-screenshots")
+endif()
 if(EVO_HAVE_CUDA)
   evo_add_test(kernels_cuda_test kernels/distribution_engine_cuda_test.cpp kernels/elman_cuda_test.cpp
     kernels/engine_cuda_test.cpp)

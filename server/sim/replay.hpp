@@ -1,5 +1,5 @@
-// Replay: re-simulates a champion file outside any service, checks that it reproduces
-// its recorded fitness bit for bit, and optionally writes its trajectory.
+// Replay: re-simulates a champion file outside any service, checks that it reproduces its recorded fitness
+// bit for bit, and keeps the motion of its first episode for a trajectory file or a 3D view.
 //
 // Trajectory format (CSV, one row per body per frame; frame 0 is the initial pose, then
 // one frame per physics step):
@@ -8,27 +8,53 @@
 //   x,y,z: body centre in the world frame, m (z up); qw..qz: orientation, body to world.
 #pragma once
 
-#include <string>
-
+#include <cstdint>
 #include <optional>
+#include <string>
+#include <vector>
 
 #include "evo/champion.hpp"
+#include "evo/job_spec.hpp"
 #include "evo/status.hpp"
 #include "sim/gait_report.hpp"
 
 namespace evo {
 
+// The motion of one episode: every body's pose and every foot's ground contact, frame by frame.
+struct Trajectory {
+  static constexpr int kPoseValues = 7;  // x, y, z, qw, qx, qy, qz
+  int bodies = 0;
+  int feet = 0;
+  double dt = 0.0;                     // simulated seconds between frames
+  std::vector<std::int64_t> steps;     // physics steps so far, per frame
+  std::vector<double> poses;           // frame-major: bodies x kPoseValues per frame, as the CSV's columns
+  std::vector<std::uint8_t> contacts;  // frame-major: feet per frame, 1 touching the ground
+
+  std::int64_t frames() const { return static_cast<std::int64_t>(steps.size()); }
+  const double* pose(std::int64_t frame, int body) const {
+    return poses.data() + (frame * bodies + body) * kPoseValues;
+  }
+};
+
 // What a replay found.
 struct ReplayResult {
   float fitness;                        // recomputed now
   bool identical;                       // same bits as the recorded fitness
-  std::int64_t frames;                  // trajectory frames written (0 without a trajectory or for analytic tasks)
+  std::optional<Trajectory> motion;     // robot tasks: the first episode's motion
   std::optional<sim::GaitReport> gait;  // robot tasks: the gait report (sim/gait_report.hpp)
+  std::optional<Destination> goal;      // the goal task: the first episode's destination, world frame, m
 };
 
 // Re-evaluates the champion's genome on its job's task: the episodes of the generation that bred it, with the
-// input normalisation it was bred with; a robot champion's trajectory (of its first episode) goes to
-// `trajectory_path` (written atomically) unless it is empty, and its gait report is made.
-Expected<ReplayResult> replay_champion(const ChampionRecord& champion, const std::string& trajectory_path);
+// input normalisation it was bred with; a robot champion's first episode is kept as its motion and its gait
+// report is made.
+Expected<ReplayResult> replay_champion(const ChampionRecord& champion);
+
+// Writes a motion as the trajectory CSV above, atomically (evo::write_file_atomically).
+Status write_trajectory_csv(const RobotModel& robot, const Trajectory& motion, const std::string& path);
+
+// The replay as one JSON object for the 3D view (client/dashboard): the robot's bodies (name, shape, foot or
+// not), the motion (frame dt, poses, contacts), the goal, the gait report and the fitness.
+std::string replay_scene_json(const ChampionRecord& champion, const JobModel& model, const ReplayResult& replay);
 
 }  // namespace evo

@@ -234,7 +234,7 @@ TEST_F(Evod, ServesAJobWhoseHistoryAndChampionAreTheInProcessRunsBitForBit) {
   const Download d = download(evod, job.id());
   const auto champion = parse_champion(d.bytes, "download");
   ASSERT_TRUE(champion);
-  const auto replayed = replay_champion(*champion, "");
+  const auto replayed = replay_champion(*champion);
   ASSERT_TRUE(replayed) << replayed.status().message();
   EXPECT_TRUE(replayed->identical);
 
@@ -543,7 +543,7 @@ void run_robot_job(EvodProcess& evod, v1::JobSpec spec, int episodes_per_generat
   EXPECT_TRUE(champion) << champion.status().message();
   if (!champion) return;
   EXPECT_NE(d.bytes.find("\"controller\""), std::string::npos);  // the file says what the genome is
-  const auto replayed = replay_champion(*champion, "");
+  const auto replayed = replay_champion(*champion);
   EXPECT_TRUE(replayed) << replayed.status().message();
   if (replayed) {
     EXPECT_TRUE(replayed->identical);
@@ -641,7 +641,7 @@ TEST_F(Evod, NormalisingWalkJobResumesWithItsInputStatistics) {
   ASSERT_FALSE(reference->norm.mean.empty());
   EXPECT_EQ(resumed->norm.mean, reference->norm.mean);
   EXPECT_EQ(resumed->norm.scale, reference->norm.scale);
-  const auto replayed = replay_champion(*resumed, "");
+  const auto replayed = replay_champion(*resumed);
   ASSERT_TRUE(replayed) << replayed.status().message();
   EXPECT_TRUE(replayed->identical);
 }
