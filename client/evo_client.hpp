@@ -18,6 +18,7 @@
 #include <string_view>
 #include <vector>
 
+#include "evo/command_line.hpp"
 #include "evo/spec_flags.hpp"
 #include "evo/status.hpp"
 #include "evo/v1/evo.grpc.pb.h"
@@ -124,7 +125,7 @@ Client connect(const std::string& address);
 // evoctl's exit codes.
 inline constexpr int kExitOk = 0;
 inline constexpr int kExitError = 1;               // anything else, or a local error (file I/O, checksum mismatch)
-inline constexpr int kExitUsage = 2;               // bad command line or job file, INVALID_ARGUMENT, OUT_OF_RANGE
+inline constexpr int kExitUsage = evo::kExitUsage;  // bad command line or job file, INVALID_ARGUMENT, OUT_OF_RANGE
 inline constexpr int kExitNotFound = 3;            // NOT_FOUND
 inline constexpr int kExitFailedPrecondition = 4;  // FAILED_PRECONDITION: the job's state does not allow it
 inline constexpr int kExitUnavailable = 5;         // UNAVAILABLE, DEADLINE_EXCEEDED: the server is not reachable

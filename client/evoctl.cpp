@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "dashboard/page.hpp"
+#include "evo/command_line.hpp"
 #include "dashboard/server.hpp"
 #include "evo/atomic_file.hpp"
 #include "evo/champion.hpp"
@@ -478,12 +479,6 @@ int main(int argc, char** argv) {
     });
   }
 
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    // help and version exit 0; every other parse error is a usage error
-    const int rc = app.exit(e);
-    return rc == 0 ? evo::client::kExitOk : evo::client::kExitUsage;
-  }
+  if (const auto rc = evo::parse_command_line(app, argc, argv)) return *rc;
   return command ? command() : evo::client::kExitUsage;
 }

@@ -11,6 +11,7 @@
 #include <limits>
 #include <string>
 
+#include "evo/command_line.hpp"
 #include "es/engine.hpp"
 #include "evo/atomic_file.hpp"
 #include "evo/job_spec.hpp"
@@ -100,7 +101,7 @@ int main(int argc, char** argv) {
   app.add_option("--champion", champion_path, "write the champion to this JSON file");
   app.add_option("--every", every, "print every N generations when not on a terminal")->capture_default_str();
   app.add_flag("--verbose", verbose, "log details (launch tuning, allocation)");
-  CLI11_PARSE(app, argc, argv);
+  if (const auto rc = evo::parse_command_line(app, argc, argv)) return *rc;
   spdlog::set_level(verbose ? spdlog::level::info : spdlog::level::warn);
 
   evo::v1::JobSpec spec;

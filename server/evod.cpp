@@ -19,6 +19,7 @@
 #include <cstdlib>
 #include <thread>
 
+#include "evo/command_line.hpp"
 #include "es/engine.hpp"
 #include "evo/champion.hpp"
 #include "jobs/job_manager.hpp"
@@ -63,7 +64,7 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}))
       ->capture_default_str();
   app.set_version_flag("--version", std::string("evod ") + evo::evo_version());
-  CLI11_PARSE(app, argc, argv);
+  if (const auto rc = evo::parse_command_line(app, argc, argv)) return *rc;
   // the log goes to stderr; stdout carries only the "listening on" line, for scripts and tests
   spdlog::set_default_logger(spdlog::stderr_color_mt("evod"));
   spdlog::set_level(spdlog::level::from_str(log_level));

@@ -29,8 +29,9 @@ evo_add_test(kernels_test
   kernels/operators_test.cpp
   kernels/step_report_test.cpp)
 evo_add_test(server_test server/evo_run_test.cpp)
-target_compile_definitions(server_test PRIVATE EVO_RUN_PATH="$<TARGET_FILE:evo-run>" EVOCTL_PATH="$<TARGET_FILE:evoctl>")
-add_dependencies(server_test evo-run evoctl)
+target_compile_definitions(server_test PRIVATE EVO_RUN_PATH="$<TARGET_FILE:evo-run>" EVOCTL_PATH="$<TARGET_FILE:evoctl>"
+  EVOD_PATH="$<TARGET_FILE:evod>")
+add_dependencies(server_test evo-run evoctl evod)
 evo_add_test(evod_test server/evod_test.cpp server/job_store_test.cpp)
 target_link_libraries(evod_test PRIVATE evo_server evo_replay)
 target_compile_definitions(evod_test PRIVATE EVOD_PATH="$<TARGET_FILE:evod>" EVOCTL_PATH="$<TARGET_FILE:evoctl>")

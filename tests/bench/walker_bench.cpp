@@ -23,6 +23,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "evo/command_line.hpp"
 #include "evo/champion.hpp"
 #include "evo/job_spec.hpp"
 #include "evo/spec_flags.hpp"
@@ -157,7 +158,7 @@ int main(int argc, char** argv) {
   app.add_flag("--keep-going", keep_going, "run to the budget even after a walker is found");
   app.add_option("--json", json_path, "write the run's record here");
   app.add_option("--champion", champion_path, "write the first walker's (else the last) champion file here");
-  CLI11_PARSE(app, argc, argv);
+  if (const auto rc = evo::parse_command_line(app, argc, argv)) return *rc;
   spdlog::set_level(spdlog::level::warn);
 
   auto spec = evo::client::build_job_spec(job_file, preset_name, flags);

@@ -35,6 +35,23 @@ TEST(EvoRun, BadInputExitsWithStatus2NamingTheField) {
   EXPECT_NE(t.output.find("task = \"nosuch\""), std::string::npos) << t.output;
 }
 
+// A flag no program knows, a flag without its value, an option out of its range: every evo binary exits with
+// the documented usage code 2 and says what was wrong; --help exits 0.
+TEST(EvoRun, EveryBinaryExitsWithStatus2OnABadCommandLine) {
+  for (const std::string binary : {std::string(EVO_RUN_PATH), std::string(EVOD_PATH), std::string(EVOCTL_PATH) + " list"}) {
+    const Outcome unknown = testing::run_command(binary + " --no-such-flag");
+    EXPECT_EQ(unknown.exit_code, 2) << binary << ": " << unknown.output;
+    EXPECT_NE(unknown.output.find("--no-such-flag"), std::string::npos) << binary << ": " << unknown.output;
+    const Outcome help = testing::run_command(binary + " --help");
+    EXPECT_EQ(help.exit_code, 0) << binary << ": " << help.output;
+  }
+  const Outcome range = testing::run_command(std::string(EVOD_PATH) + " --checkpoint-every 0");
+  EXPECT_EQ(range.exit_code, 2) << range.output;
+  EXPECT_NE(range.output.find("--checkpoint-every"), std::string::npos) << range.output;
+  const Outcome value = run_evo("--generations");
+  EXPECT_EQ(value.exit_code, 2) << value.output;
+}
+
 TEST(EvoRun, ChampionFileReevaluatesToItsRecordedFitness) {
   char tmpl[] = "/tmp/evo_run_test_XXXXXX";
   const std::filesystem::path dir = mkdtemp(tmpl);
