@@ -72,6 +72,8 @@ export class JobPlots {
         { label: 'ES', stroke: colours[0], fill: 'rgba(46,125,215,0.35)' },
         { label: '+ physics', stroke: colours[2], fill: 'rgba(58,166,85,0.35)' },
         { label: '+ rest of evaluation', stroke: colours[1], fill: 'rgba(215,112,46,0.35)' },
+        // not stacked: the batched GPU controllers' device time, which overlaps other shards' physics
+        { label: 'GPU controllers (overlaps physics)', stroke: colours[3], dash: [5, 4] },
       ],
       [
         { series: [2, 1], fill: 'rgba(58,166,85,0.35)' },
@@ -105,7 +107,7 @@ export class JobPlots {
     const es = reports.map((r) => r.es_seconds);
     const physics = reports.map((r, i) => es[i] + r.physics_seconds);
     const evaluation = reports.map((r) => r.es_seconds + r.evaluation_seconds);
-    this.phases.set([g, es, physics, evaluation]);
+    this.phases.set([g, es, physics, evaluation, reports.map((r) => r.controller_seconds)]);
     const dt = reports.map((r, i) => (i === 0 ? r.elapsed_seconds : r.elapsed_seconds - reports[i - 1].elapsed_seconds));
     const evals = reports.map((r, i) => r.evaluations - (i === 0 ? 0 : reports[i - 1].evaluations));
     this.evaluations.set([g, evals.map((e, i) => (dt[i] > 0 ? e / dt[i] : null))]);
