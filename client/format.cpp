@@ -243,14 +243,17 @@ std::string format_server_info(const v1::ServerInfo& info, const std::string& ad
 }
 
 std::string history_table_header() {
-  return fmt::format("{:>10} {:>12} {:>12} {:>12} {:>12} {:>12} {:>12} {:>7} {:>9} {:>9} {:>9}", "generation",
-                     "evaluations", "best_ever", "max", "mean", "std", "min", "finite", "elapsed", "es s", "eval s");
+  return fmt::format("{:>10} {:>12} {:>12} {:>12} {:>12} {:>12} {:>12} {:>7} {:>9} {:>9} {:>9} {:>11}", "generation",
+                     "evaluations", "best_ever", "max", "mean", "std", "min", "finite", "elapsed", "es s", "eval s",
+                     "falls");
 }
 
 std::string history_table_row(const v1::GenerationReport& r) {
-  return fmt::format("{:10} {:12} {:12.6g} {:12.6g} {:12.6g} {:12.6g} {:12.6g} {:7} {:9.2f} {:9.4g} {:9.4g}",
+  // robot tasks: the episodes that ended by a fall, of those simulated ("-" for the analytic tasks)
+  const std::string falls = r.episodes() > 0 ? fmt::format("{}/{}", r.falls(), r.episodes()) : "-";
+  return fmt::format("{:10} {:12} {:12.6g} {:12.6g} {:12.6g} {:12.6g} {:12.6g} {:7} {:9.2f} {:9.4g} {:9.4g} {:>11}",
                      r.generation(), r.evaluations(), r.best_ever(), r.max(), r.mean(), r.std(), r.min(), r.finite(),
-                     r.elapsed_seconds(), r.es_seconds(), r.evaluation_seconds());
+                     r.elapsed_seconds(), r.es_seconds(), r.evaluation_seconds(), falls);
 }
 
 std::string history_csv_header() {

@@ -465,6 +465,13 @@ TEST(History, TableRowsLineUpWithTheHeader) {
   EXPECT_EQ(row.substr(column_end("generation") - 1, 1), "3") << row;
   EXPECT_EQ(row.substr(column_end("evaluations") - 3, 3), "400") << row;
   EXPECT_EQ(row.substr(column_end("best_ever") - 3, 3), "2.5") << row;
+  EXPECT_EQ(row.substr(column_end("falls") - 1, 1), "-") << row;  // no episodes: an analytic task
+  // a robot task's falls, of its episodes
+  r.set_episodes(129);
+  r.set_falls(7);
+  const std::string walk = history_table_row(r);
+  EXPECT_EQ(walk.size(), header.size());
+  EXPECT_EQ(walk.substr(column_end("falls") - 5, 5), "7/129") << walk;
 }
 
 // --- progress ---
