@@ -168,9 +168,12 @@ int main(int argc, char** argv) {
     streams.emplace_back([&, c] {
       httplib::Client client("127.0.0.1", port);
       client.set_read_timeout(3600, 0);
+      char previous = 0;  // an event ends with a blank line, which a chunk boundary may split
       client.Get(path.c_str(), [&](const char* data, std::size_t n) {
-        for (std::size_t i = 0; i + 1 < n; ++i)
-          if (data[i] == '\n' && data[i + 1] == '\n') ++events[static_cast<std::size_t>(c)];
+        for (std::size_t i = 0; i < n; ++i) {
+          if (data[i] == '\n' && previous == '\n') ++events[static_cast<std::size_t>(c)];
+          previous = data[i];
+        }
         return !done;
       });
     });
@@ -191,11 +194,23 @@ int main(int argc, char** argv) {
              clients, loaded["evod_cpu_percent"].get<double>(), loaded["dashboard_cpu_percent"].get<double>(),
              loaded["dashboard_rss_mib"].get<double>(), loaded["dashboard_peak_rss_mib"].get<double>(),
              loaded["events_per_client_min"].get<std::int64_t>(), loaded["events_per_client_max"].get<std::int64_t>());
+  // with the job paused, every stream catches up: each must then have had every event of the job's feed
+  http.Post(("/api/jobs/" + id + "/pause").c_str());
+  std::this_thread::sleep_for(std::chrono::seconds(5));
+  std::int64_t least = INT64_MAX, most = 0;
+  for (const auto& e : events) {
+    least = std::min<std::int64_t>(least, e);
+    most = std::max<std::int64_t>(most, e);
+  }
+  const json caught_up = {{"events_per_client_min", least}, {"events_per_client_max", most}};
+  fmt::print("paused, 5 s later: each stream had {} to {} events in all{}\n", least, most,
+             least == most ? ", every stream every event" : "");
   done = true;
   stop(dash);  // ends the streams
   for (auto& t : streams) t.join();
   stop(evod);
   std::filesystem::remove_all(state);
-  if (!json_path.empty()) std::ofstream(json_path) << json{{"job", id}, {"idle", idle}, {"loaded", loaded}}.dump(2) << "\n";
-  return 0;
+  if (!json_path.empty()) std::ofstream(json_path) << json{{"job", id}, {"idle", idle}, {"loaded", loaded}, {"caught_up", caught_up}}.dump(2)
+                              << "\n";
+  return least == most ? 0 : 1;
 }
