@@ -388,9 +388,12 @@ int main(int argc, char** argv) {
         if (!champion) return fail(champion.status());
         const auto model = evo::compile_job(champion->spec);
         if (!model) return fail(model.status());
-        if (!html_path.empty() && model->kind == evo::TaskKind::kAnalytic)
-          return fail(evo::invalid_argument("--html: the 3D replay shows a robot; this champion's task is " +
-                                            champion->spec.task()));
+        // the trajectory and the 3D view are a robot's motion: an analytic champion has none
+        for (const auto& [flag, path] : {std::pair{"--trajectory", &trajectory_path}, std::pair{"--html", &html_path}}) {
+          if (!path->empty() && model->kind == evo::TaskKind::kAnalytic)
+            return fail(evo::invalid_argument(std::string(flag) + ": only a robot champion (task walk or goal) has a "
+                                              "motion to write; this champion's task is " + champion->spec.task()));
+        }
         if (!html_path.empty() && !evo::dashboard::page_built())
           return fail(evo::failed_precondition(std::string("--html: ") + evo::dashboard::kPageMissing));
         const auto r = evo::replay_champion(*champion);

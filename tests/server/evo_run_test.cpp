@@ -69,6 +69,14 @@ TEST(EvoRun, ChampionFileReevaluatesToItsRecordedFitness) {
   ThreadPool one(1);
   tasks::evaluate_analytic_ref(AnalyticFunction::kRosenbrock, {champ->genes.data(), 9, 9, &row, 1}, &fitness, one);
   EXPECT_EQ(std::memcmp(&fitness, &champ->fitness, sizeof fitness), 0) << fitness << " vs " << champ->fitness;
+  // it has no motion: asking for its trajectory or its 3D replay is refused, naming the flag, and writes nothing
+  for (const std::string flag : {"--trajectory", "--html"}) {
+    const std::string out = dir / "motion";
+    const Outcome replay = run_evoctl("replay " + path + " " + flag + " " + out);
+    EXPECT_EQ(replay.exit_code, 2) << replay.output;
+    EXPECT_NE(replay.output.find(flag + ": only a robot champion"), std::string::npos) << replay.output;
+    EXPECT_FALSE(std::filesystem::exists(out));
+  }
   std::filesystem::remove_all(dir);
 }
 
