@@ -77,6 +77,7 @@ export class Viewer {
   private readonly times: number[];
   private readonly poses: number[];
   private readonly torso: number;
+  private readonly goal?: THREE.Vector3;  // the goal task's destination, on the ground
   private frame = 0;
   private clock = 0;  // simulated seconds played so far (the frame shown is the last one at or before it)
   private playing = true;
@@ -134,6 +135,7 @@ export class Viewer {
       ring.position.z = 0.002;
       goal.add(pole, ring);
       goal.position.set(scene.goal[0], scene.goal[1], 0);
+      this.goal = goal.position.clone();
       this.scene.add(goal);
     }
 
@@ -214,8 +216,16 @@ export class Viewer {
 
   private placeCamera(jump: boolean) {
     const torso = this.bodies[this.torso].position;
-    const target = new THREE.Vector3(torso.x, torso.y, Math.max(0.3, torso.z * 0.8));
-    const wanted = target.clone().add(new THREE.Vector3(-1.2, -3.2, 1.0).multiplyScalar(Math.max(1, torso.z)));
+    // the robot, and the goal task's destination with it: the camera looks at their midpoint from far enough
+    // away for both to be in view
+    let target = new THREE.Vector3(torso.x, torso.y, Math.max(0.3, torso.z * 0.8));
+    let scale = Math.max(1, torso.z);
+    if (this.goal) {
+      const between = this.goal.distanceTo(new THREE.Vector3(torso.x, torso.y, 0));
+      target = new THREE.Vector3((torso.x + this.goal.x) / 2, (torso.y + this.goal.y) / 2, target.z);
+      scale = Math.max(scale, 0.45 * between);
+    }
+    const wanted = target.clone().add(new THREE.Vector3(-1.2, -3.2, 1.0).multiplyScalar(scale));
     if (jump) this.camera.position.copy(wanted);
     else this.camera.position.lerp(wanted, 0.08);
     this.camera.lookAt(target);
