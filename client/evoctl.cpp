@@ -155,6 +155,8 @@ int main(int argc, char** argv) {
   CLI::App app{"evoctl: the command-line client of evod, the evo evolution-strategy service"};
   app.set_version_flag("--version", std::string("evoctl ") + evo::evo_version());
   app.require_subcommand(1);
+  // --server and --json go before the subcommand or after it
+  add_common(&app, common);
   app.footer(
       "Exit codes: 0 ok, 1 error, 2 usage or invalid argument, 3 not found, 4 wrong job state, 5 server not "
       "reachable, 6 resource exhausted, 7 watched job cancelled. See docs/EVOCTL.md.\n");

@@ -35,6 +35,19 @@ class EvoctlEvod : public ::testing::Test {
   EvodProcess evod_{dir_.path() + "/state", {"--worker-threads", "2"}};
 };
 
+TEST_F(EvoctlEvod, ServerAndJsonGoBeforeTheSubcommandOrAfterIt) {
+  const Outcome submitted = evoctl(evod_, "submit -q --preset sphere --generations 3");
+  ASSERT_EQ(submitted.exit_code, 0) << submitted.output;
+  const std::string id = trimmed(submitted.output);
+  const std::string evoctl_path = EVOCTL_PATH;
+  const Outcome before = testing::run_command(evoctl_path + " --server " + evod_.address() + " --json status " + id);
+  ASSERT_EQ(before.exit_code, 0) << before.output;
+  EXPECT_NE(before.output.find("\"id\":\"" + id + "\""), std::string::npos) << before.output;
+  const Outcome after = testing::run_command(evoctl_path + " status " + id + " --json --server " + evod_.address());
+  ASSERT_EQ(after.exit_code, 0) << after.output;
+  EXPECT_NE(after.output.find("\"id\":\"" + id + "\""), std::string::npos) << after.output;
+}
+
 TEST_F(EvoctlEvod, SubmitWatchDownloadAndReplayAChampion) {
   const Outcome submitted = evoctl(evod_, "submit -q --preset sphere --generations 15 --population 12 --seed 3");
   ASSERT_EQ(submitted.exit_code, 0) << submitted.output;
