@@ -187,7 +187,12 @@ int main(int argc, char** argv) {
         if (!spec) return fail(spec.status());
         Client client = connect_to(common);
         v1::Job job;
-        if (grpc::Status s = client.submit_job(*spec, &job); !s.ok()) return fail(s, client);
+        // a refused submit made no job: its state is not what to look at, the server's backends are
+        if (grpc::Status s = client.submit_job(*spec, &job); !s.ok())
+          return fail(s, client,
+                      s.error_code() == grpc::StatusCode::FAILED_PRECONDITION
+                          ? "`evoctl info` shows what this server has: its backends and its GPU"
+                          : "");
         if (common.json)
           print_json(job);
         else if (submit_quiet)

@@ -48,6 +48,15 @@ TEST_F(EvoctlEvod, ServerAndJsonGoBeforeTheSubcommandOrAfterIt) {
   EXPECT_NE(after.output.find("\"id\":\"" + id + "\""), std::string::npos) << after.output;
 }
 
+TEST_F(EvoctlEvod, ARefusedSubmitPointsAtTheServerNotAtAJob) {
+  // controllers on the GPU with the CPU backend: refused on every machine
+  const Outcome refused = evoctl(evod_, "submit --task walk --robot quadruped --placement gpu --backend cpu");
+  EXPECT_EQ(refused.exit_code, 4) << refused.output;
+  EXPECT_NE(refused.output.find("FAILED_PRECONDITION: walk.placement = \"gpu\""), std::string::npos) << refused.output;
+  EXPECT_NE(refused.output.find("`evoctl info` shows what this server has"), std::string::npos) << refused.output;
+  EXPECT_EQ(refused.output.find("evoctl status"), std::string::npos) << refused.output;
+}
+
 TEST_F(EvoctlEvod, SubmitWatchDownloadAndReplayAChampion) {
   const Outcome submitted = evoctl(evod_, "submit -q --preset sphere --generations 15 --population 12 --seed 3");
   ASSERT_EQ(submitted.exit_code, 0) << submitted.output;
