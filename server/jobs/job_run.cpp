@@ -43,7 +43,7 @@ class JobManager::Hooks final : public RunHooks {
         record_progress(report, entry_->published);
       }
       m_.take_wakes(*entry_);
-      spdlog::info("{}: generation {}/{}: best ever {:.7g}, max {:.7g}, mean {:.7g}, std {:.4g} ({:.3f} s)", job.id(),
+      spdlog::debug("{}: generation {}/{}: best ever {:.7g}, max {:.7g}, mean {:.7g}, std {:.4g} ({:.3f} s)", job.id(),
                    report.generation(), job.generations_budget(), report.best_ever(), report.max(), report.mean(),
                    report.std(), report.es_seconds() + report.evaluation_seconds());
     }
@@ -60,7 +60,11 @@ class JobManager::Hooks final : public RunHooks {
     const WakeWatchers wake(m_);
     std::lock_guard lock(m_.mu_);
     entry_->job.set_checkpoint_generation(snapshot.generation);
-    spdlog::debug("{}: checkpoint at generation {}", id, snapshot.generation);
+    // the info log's progress: a line a checkpoint (the generations between them are at debug)
+    const v1::Job& job = entry_->job;
+    spdlog::info("{}: checkpoint at generation {}/{}: best ever {:.7g} (bred in generation {}), {} evaluations in {:.1f} s",
+                 id, snapshot.generation, job.generations_budget(), job.best_fitness(), job.best_generation(),
+                 job.evaluations(), job.running_seconds());
     m_.changed(*entry_);
     if (Status s = m_.save(*entry_); !s.is_ok()) {
       spdlog::warn("{}: record not saved at its checkpoint (rewritten at the next change): {}", id, s.message());

@@ -205,6 +205,22 @@ class Evod : public ::testing::Test {
   TempDir dir_;
 };
 
+TEST_F(Evod, TheInfoLogHasALineACheckpointNotAGeneration) {
+  EvodProcess evod(state(), {"--checkpoint-every", "100", "--checkpoint-seconds", "0"});
+  ASSERT_TRUE(evod.start());
+  const v1::Job job = submit(evod, analytic_spec("sphere", 10, 10, 300, 3));
+  ASSERT_TRUE(watch(evod, job.id(), 0).status.ok());
+  evod.stop();
+  std::ifstream log(state() + ".log");
+  int checkpoints = 0, generations = 0;
+  for (std::string line; std::getline(log, line);) {
+    if (line.find(job.id() + ": checkpoint at generation ") != std::string::npos) ++checkpoints;
+    if (line.find(job.id() + ": generation ") != std::string::npos) ++generations;
+  }
+  EXPECT_EQ(checkpoints, 4);  // generations 0, 100, 200 and 300
+  EXPECT_EQ(generations, 0);  // each generation's line is at debug
+}
+
 TEST_F(Evod, ServesAJobWhoseHistoryAndChampionAreTheInProcessRunsBitForBit) {
   EvodProcess evod(state(), {"--checkpoint-every", "4", "--checkpoint-seconds", "0"});
   ASSERT_TRUE(evod.start());
