@@ -4,6 +4,7 @@
 // own run, evoctl watch takes the job's running time from the server's reports).
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <cstdio>
 #include <limits>
@@ -23,6 +24,8 @@ struct Progress {
   double mean;                    // mean finite parent fitness
   double std;                     // its population standard deviation
   double generations_per_second;  // <= 0: unknown (no ETA shown)
+  std::int64_t falls = 0;         // robot tasks: episodes of the generation that ended by a fall
+  std::int64_t episodes = 0;      // and those simulated (0: an analytic task, no falls shown)
 };
 
 // The progress after a served generation; the rate is the job's own (generations over its
@@ -42,11 +45,14 @@ class ProgressLine {
   // Prints `text` on a line of its own, above the progress line on a terminal.
   void note(const std::string& text);
 
-  // The text of one progress line (also used by tests).
-  static std::string format(const Progress& p);
+  // The text of one progress line, at most `width` characters (the least needed parts go first: std,
+  // now, mean, the bar, the rate); a final line has no ETA (also used by tests).
+  static std::string format(const Progress& p, std::size_t width = SIZE_MAX, bool final_line = false);
 
  private:
   void draw(const Progress& p, bool final_line);
+  // the terminal's width in columns (SIZE_MAX off a terminal: a log's lines are whole)
+  std::size_t width() const;
 
   std::FILE* out_;
   int every_;

@@ -493,6 +493,23 @@ TEST(Progress, HalfTheBudgetShowsFiftyPercentAndItsEta) {
   EXPECT_NE(ProgressLine::format({30, 20, 1, 1, 1, 0, 1.0}).find("100%"), std::string::npos);
 }
 
+TEST(Progress, ALineFitsItsTerminalDroppingTheLeastNeededPartsFirst) {
+  const Progress p{10, 20, 1.5, 1.25, 0.25, 0.125, 2.0, 7, 129};
+  const std::string whole = ProgressLine::format(p);
+  EXPECT_GT(whole.size(), 79u) << whole;
+  EXPECT_NE(whole.find("falls 7/129"), std::string::npos) << whole;  // a robot job's falls
+  const std::string narrow = ProgressLine::format(p, 79);
+  EXPECT_LE(narrow.size(), 79u) << narrow;
+  for (const char* kept : {"gen     10/20", " 50%", "best 1.5", "falls 7/129", "ETA 0:05"})
+    EXPECT_NE(narrow.find(kept), std::string::npos) << kept << " is not in: " << narrow;
+  EXPECT_EQ(narrow.find("std "), std::string::npos) << narrow;  // the first to go
+  EXPECT_LE(ProgressLine::format(p, 30).size(), 30u);
+  // the last line of a job says no ETA
+  EXPECT_EQ(ProgressLine::format(p, SIZE_MAX, true).find("ETA"), std::string::npos);
+  // an analytic task has no falls
+  EXPECT_EQ(ProgressLine::format({10, 20, 1.5, 1.25, 0.25, 0.125, 2.0}).find("falls"), std::string::npos);
+}
+
 TEST(Progress, TheRateOfAReportIsTheJobsOwn) {
   v1::GenerationReport r;
   r.set_generation(40);
