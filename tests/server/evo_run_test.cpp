@@ -52,6 +52,25 @@ TEST(EvoRun, EveryBinaryExitsWithStatus2OnABadCommandLine) {
   EXPECT_EQ(value.exit_code, 2) << value.output;
 }
 
+// A typo of a flag or a subcommand is named first, with the nearest name that exists, whatever CLI11 would
+// have complained of (here the "10" taken for a job file beside --preset).
+TEST(EvoRun, ATypoIsNamedWithTheNearestFlagOrCommand) {
+  const std::string evoctl = EVOCTL_PATH;
+  const std::pair<std::string, std::string> cases[] = {
+      {evoctl + " submit --preset sphere --popultion 10", "unknown flag --popultion (did you mean --population?)"},
+      {evoctl + " stauts job-000001", "unknown command stauts (did you mean status?)"},
+      {evoctl + " --sever 127.0.0.1:1 list", "unknown flag --sever (did you mean --server?)"},
+      {std::string(EVOD_PATH) + " --listn 127.0.0.1:0", "unknown flag --listn (did you mean --listen?)"},
+      {std::string(EVO_RUN_PATH) + " --generatoins 5", "unknown flag --generatoins (did you mean --generations?)"},
+      {evoctl + " list --zzzzzzzz", "unknown flag --zzzzzzzz\n"},  // nothing near it: no guess
+  };
+  for (const auto& [command, said] : cases) {
+    const Outcome r = testing::run_command(command);
+    EXPECT_EQ(r.exit_code, 2) << command << ": " << r.output;
+    EXPECT_NE(r.output.find(said), std::string::npos) << command << ": " << r.output;
+  }
+}
+
 TEST(EvoRun, ChampionFileReevaluatesToItsRecordedFitness) {
   char tmpl[] = "/tmp/evo_run_test_XXXXXX";
   const std::filesystem::path dir = mkdtemp(tmpl);
