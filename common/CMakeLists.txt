@@ -3,6 +3,7 @@ add_library(evo_common STATIC
   evo/analytic.cpp
   evo/atomic_file.cpp
   evo/command_line.cpp
+  evo/grpc_status.cpp
   evo/champion.cpp
   evo/job_spec.cpp
   evo/log.cpp

@@ -15,6 +15,7 @@
 
 #include "dashboard/page.hpp"
 #include "evo/champion.hpp"
+#include "evo/grpc_status.hpp"
 #include "sim/replay.hpp"
 
 namespace evo::dashboard {
@@ -29,43 +30,39 @@ constexpr std::chrono::milliseconds kStreamSlice{250};
 
 int http_status(grpc::StatusCode code) {
   switch (code) {
-    case grpc::StatusCode::OK: return 200;
+    case grpc::StatusCode::OK:
+      return 200;
     case grpc::StatusCode::INVALID_ARGUMENT:
-    case grpc::StatusCode::OUT_OF_RANGE: return 400;
-    case grpc::StatusCode::NOT_FOUND: return 404;
+    case grpc::StatusCode::OUT_OF_RANGE:
+      return 400;
+    case grpc::StatusCode::NOT_FOUND:
+      return 404;
     case grpc::StatusCode::ALREADY_EXISTS:
-    case grpc::StatusCode::FAILED_PRECONDITION: return 409;
-    case grpc::StatusCode::RESOURCE_EXHAUSTED: return 429;
-    case grpc::StatusCode::UNAVAILABLE: return 503;
-    case grpc::StatusCode::DEADLINE_EXCEEDED: return 504;
-    default: return 500;
+    case grpc::StatusCode::FAILED_PRECONDITION:
+      return 409;
+    case grpc::StatusCode::RESOURCE_EXHAUSTED:
+      return 429;
+    case grpc::StatusCode::UNAVAILABLE:
+      return 503;
+    case grpc::StatusCode::DEADLINE_EXCEEDED:
+      return 504;
+    default:
+      return 500;
   }
 }
 
-grpc::StatusCode grpc_code(StatusCode code) {
-  switch (code) {
-    case StatusCode::kOk: return grpc::StatusCode::OK;
-    case StatusCode::kInvalidArgument: return grpc::StatusCode::INVALID_ARGUMENT;
-    case StatusCode::kNotFound: return grpc::StatusCode::NOT_FOUND;
-    case StatusCode::kFailedPrecondition: return grpc::StatusCode::FAILED_PRECONDITION;
-    case StatusCode::kResourceExhausted: return grpc::StatusCode::RESOURCE_EXHAUSTED;
-    case StatusCode::kUnavailable: return grpc::StatusCode::UNAVAILABLE;
-    default: return grpc::StatusCode::INTERNAL;
-  }
+void answer_error(httplib::Response& res, const grpc::Status& status) {
+  res.status = http_status(status.error_code());
+  res.set_content(
+      json{{"code", client::status_code_name(status.error_code())}, {"message", status.error_message()}}.dump(),
+      "application/json");
 }
 
-void answer_error(httplib::Response& res, grpc::StatusCode code, const std::string& message) {
-  res.status = http_status(code);
-  res.set_content(json{{"code", client::status_code_name(code)}, {"message", message}}.dump(), "application/json");
-}
-
-void answer_error(httplib::Response& res, const Status& status) {
-  answer_error(res, grpc_code(status.code()), status.message());
-}
+void answer_error(httplib::Response& res, const Status& status) { answer_error(res, to_grpc(status)); }
 
 // Answers a call's message, or its error.
 void answer(httplib::Response& res, const grpc::Status& status, const google::protobuf::Message& message) {
-  if (!status.ok()) return answer_error(res, status.error_code(), status.error_message());
+  if (!status.ok()) return answer_error(res, status);
   res.set_content(client::to_json(message), "application/json");
 }
 
@@ -146,31 +143,30 @@ void Server::add_routes() {
     res.set_header("Cache-Control", "no-cache");
     std::int64_t last = last_event_id(req);
     auto quiet_since = std::chrono::steady_clock::now();
-    res.set_chunked_content_provider(
-        "text/event-stream",
-        [this, owner, &log, touch, last, quiet_since](std::size_t, httplib::DataSink& sink) mutable {
-          if (stopping_) return false;
-          if (touch) touch();
-          std::vector<Event> events;
-          switch (log.wait_after(last, kStreamSlice, &events)) {
-            case EventLog::Wait::kEvents:
-              for (const Event& e : events) {
-                const std::string text = sse_text(e);
-                if (!sink.write(text.data(), text.size())) return false;
-                last = e.id;
-              }
-              quiet_since = std::chrono::steady_clock::now();
-              return true;
-            case EventLog::Wait::kTimeout:
-              if (std::chrono::steady_clock::now() - quiet_since < options_.heartbeat) return true;
-              quiet_since = std::chrono::steady_clock::now();
-              return sink.write(": keep-alive\n\n", 14);
-            case EventLog::Wait::kEnded:
-              sink.done();
-              return true;
+    res.set_chunked_content_provider("text/event-stream", [this, owner, &log, touch, last, quiet_since](
+                                                              std::size_t, httplib::DataSink& sink) mutable {
+      if (stopping_) return false;
+      if (touch) touch();
+      std::vector<Event> events;
+      switch (log.wait_after(last, kStreamSlice, &events)) {
+        case EventLog::Wait::kEvents:
+          for (const Event& e : events) {
+            const std::string text = sse_text(e);
+            if (!sink.write(text.data(), text.size())) return false;
+            last = e.id;
           }
-          return false;
-        });
+          quiet_since = std::chrono::steady_clock::now();
+          return true;
+        case EventLog::Wait::kTimeout:
+          if (std::chrono::steady_clock::now() - quiet_since < options_.heartbeat) return true;
+          quiet_since = std::chrono::steady_clock::now();
+          return sink.write(": keep-alive\n\n", 14);
+        case EventLog::Wait::kEnded:
+          sink.done();
+          return true;
+      }
+      return false;
+    });
   };
 
   http.Get("/", [](const httplib::Request&, httplib::Response& res) {
@@ -185,7 +181,7 @@ void Server::add_routes() {
   http.Get("/api/info", [this](const httplib::Request&, httplib::Response& res) {
     v1::ServerInfo info;
     const grpc::Status s = client_.get_server_info(&info);
-    if (!s.ok()) return answer_error(res, s.error_code(), s.error_message());
+    if (!s.ok()) return answer_error(res, s);
     json j = json::parse(client::to_json(info));
     j["address"] = client_.address();
     res.set_content(j.dump(), "application/json");
@@ -210,8 +206,8 @@ void Server::add_routes() {
   http.Post("/api/jobs", [this](const httplib::Request& req, httplib::Response& res) {
     const json body = json::parse(req.body, nullptr, false);
     if (body.is_discarded() || !body.is_object())
-      return answer_error(res, grpc::StatusCode::INVALID_ARGUMENT,
-                          "request body: expected a JSON object {\"preset\": NAME} or {\"job\": JOB FILE}");
+      return answer_error(
+          res, invalid_argument("request body: expected a JSON object {\"preset\": NAME} or {\"job\": JOB FILE}"));
     Expected<v1::JobSpec> spec = invalid_argument("request body: give \"preset\" (a name) or \"job\" (a job file)");
     if (body.contains("preset") && body.contains("job"))
       spec = invalid_argument("request body: give \"preset\" or \"job\", not both");
@@ -261,11 +257,11 @@ void Server::add_routes() {
       return true;
     });
     if (!s.ok()) {
-      answer_error(res, s.error_code(), s.error_message());
+      answer_error(res, s);
       return std::nullopt;
     }
     if (Status v = client::verify_champion(*header, bytes); !v.is_ok()) {
-      answer_error(res, grpc::StatusCode::DATA_LOSS, v.message());
+      answer_error(res, grpc::Status(grpc::StatusCode::DATA_LOSS, v.message()));
       return std::nullopt;
     }
     return bytes;

@@ -5,14 +5,12 @@
 
 #include <grpcpp/grpcpp.h>
 
+#include "evo/grpc_status.hpp"
 #include "evo/status.hpp"
 #include "evo/v1/evo.grpc.pb.h"
 #include "jobs/job_manager.hpp"
 
 namespace evo::rpc {
-
-// The gRPC status of an evo::Status.
-grpc::Status to_grpc(const Status& s);
 
 class EvoService final : public v1::Evo::CallbackService {
  public:
