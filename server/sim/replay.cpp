@@ -26,9 +26,12 @@ double rounded(double v) { return std::round(v * kViewRounding) / kViewRounding;
 
 const char* shape_name(ShapeKind kind) {
   switch (kind) {
-    case ShapeKind::kSphere: return "sphere";
-    case ShapeKind::kBox: return "box";
-    case ShapeKind::kCapsule: return "capsule";
+    case ShapeKind::kSphere:
+      return "sphere";
+    case ShapeKind::kBox:
+      return "box";
+    case ShapeKind::kCapsule:
+      return "capsule";
   }
   return "sphere";
 }
@@ -36,9 +39,6 @@ const char* shape_name(ShapeKind kind) {
 // Runs the champion's episodes again (those of the generation that bred it), keeping the first episode's motion;
 // returns the fitness.
 Expected<float> replay_robot(const JobModel& m, const ChampionRecord& champion, Trajectory& motion) {
-  EVO_RETURN_IF_ERROR(sim::init_ode_process());
-  sim::ThreadPhysics physics;
-  EVO_RETURN_IF_ERROR(physics.status());
   auto world = sim::RobotWorld::create(*m.robot, m.physics);
   if (!world) return world.status();
   motion.bodies = world->body_count();
@@ -70,6 +70,9 @@ Expected<ReplayResult> replay_champion(const ChampionRecord& champion) {
     ThreadPool calling_thread(1);  // one genome: never starts a thread
     tasks::evaluate_analytic_ref(model->task, batch, &r.fitness, calling_thread);
   } else {
+    // the episode and the gait report on this thread (a caller's thread that uses ODE already keeps its guard)
+    std::optional<sim::ThreadPhysics> physics;
+    EVO_RETURN_IF_ERROR(sim::use_ode_on_this_thread(physics));
     Trajectory motion;
     auto episode = replay_robot(*model, champion, motion);
     if (!episode) return episode.status();
@@ -91,7 +94,7 @@ Status write_trajectory_csv(const RobotModel& robot, const Trajectory& motion, c
   fmt::memory_buffer out;
   fmt::format_to(std::back_inserter(out), "step,time,body,x,y,z,qw,qx,qy,qz\n");
   for (std::int64_t f = 0; f < motion.frames(); ++f) {
-    const double time = static_cast<double>(motion.steps[f]) * motion.dt;
+    const double time = motion.time(f);
     for (int b = 0; b < motion.bodies; ++b) {
       const double* p = motion.pose(f, b);
       fmt::format_to(std::back_inserter(out), "{},{:.6f},{},{},{},{},{},{},{},{}\n", motion.steps[f], time,
@@ -135,7 +138,7 @@ std::string replay_scene_json(const ChampionRecord& champion, const JobModel& mo
   json times = json::array();
   json poses = json::array();
   for (const std::int64_t f : shown) {
-    times.push_back(rounded(static_cast<double>(motion.steps[f]) * motion.dt));
+    times.push_back(rounded(motion.time(f)));
     for (int b = 0; b < motion.bodies; ++b)
       for (int v = 0; v < Trajectory::kPoseValues; ++v) poses.push_back(rounded(motion.pose(f, b)[v]));
   }
@@ -147,10 +150,8 @@ std::string replay_scene_json(const ChampionRecord& champion, const JobModel& mo
       const bool was_down = f > 0 && motion.contacts[(f - 1) * motion.feet + foot] != 0;
       if (!down || was_down) continue;
       const double* p = motion.pose(f, robot.feet[foot]);
-      footfalls.push_back({{"foot", foot},
-                           {"time", rounded(static_cast<double>(motion.steps[f]) * motion.dt)},
-                           {"x", rounded(p[0])},
-                           {"y", rounded(p[1])}});
+      footfalls.push_back(
+          {{"foot", foot}, {"time", rounded(motion.time(f))}, {"x", rounded(p[0])}, {"y", rounded(p[1])}});
     }
   }
   scene["robot"] = {{"name", robot.name}, {"bodies", bodies}, {"torso", robot.torso}, {"feet", robot.feet}};

@@ -31,6 +31,8 @@ struct Trajectory {
   std::vector<std::uint8_t> contacts;  // frame-major: feet per frame, 1 touching the ground
 
   std::int64_t frames() const { return static_cast<std::int64_t>(steps.size()); }
+  // Simulated seconds at a frame, as RobotWorld::time() reckons them.
+  double time(std::int64_t frame) const { return static_cast<double>(steps[frame]) * dt; }
   const double* pose(std::int64_t frame, int body) const {
     return poses.data() + (frame * bodies + body) * kPoseValues;
   }
