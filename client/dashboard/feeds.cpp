@@ -8,20 +8,16 @@ std::string sse_text(const Event& event) {
   return "id: " + std::to_string(event.id) + "\nevent: " + event.name + "\ndata: " + event.data + "\n\n";
 }
 
-void EventLog::append(std::string name, std::string data) {
-  std::lock_guard lock(mutex_);
-  if (closed_) return;
-  events_.push_back({next_id_++, std::move(name), std::move(data)});
-  if (events_.size() > keep_) events_.pop_front();
-  changed_.notify_all();
-}
+void EventLog::append(std::string name, std::string data) { add(std::move(name), std::move(data), false); }
 
-void EventLog::close(std::string name, std::string data) {
+void EventLog::close(std::string name, std::string data) { add(std::move(name), std::move(data), true); }
+
+void EventLog::add(std::string name, std::string data, bool last) {
   std::lock_guard lock(mutex_);
   if (closed_) return;
   events_.push_back({next_id_++, std::move(name), std::move(data)});
   if (events_.size() > keep_) events_.pop_front();
-  closed_ = true;
+  closed_ = last;
   changed_.notify_all();
 }
 
@@ -105,12 +101,19 @@ void JobFeeds::watch(const std::string& id, JobFeed* feed) {
   }
 }
 
+bool JobFeeds::jobs_followed(std::chrono::steady_clock::time_point now) const {
+  return now < jobs_followed_at_ + options_.list_idle;
+}
+
 const EventLog& JobFeeds::jobs() {
+  bool was_idle = false;
   {
     std::lock_guard lock(mutex_);
-    jobs_followed_at_ = std::chrono::steady_clock::now();
+    const auto now = std::chrono::steady_clock::now();
+    was_idle = !jobs_followed(now);
+    jobs_followed_at_ = now;
   }
-  poll_cv_.notify_all();
+  if (was_idle) poll_cv_.notify_all();  // the poll waits for a follower
   return jobs_;
 }
 
@@ -124,10 +127,9 @@ void JobFeeds::poll_jobs() {
   std::string last;
   std::unique_lock lock(mutex_);
   while (!stopping_) {
-    const auto idle_since = jobs_followed_at_ + options_.list_idle;
-    if (std::chrono::steady_clock::now() >= idle_since) {
+    if (!jobs_followed(std::chrono::steady_clock::now())) {
       // nobody follows the list: wait for someone
-      poll_cv_.wait(lock, [&] { return stopping_ || std::chrono::steady_clock::now() < jobs_followed_at_ + options_.list_idle; });
+      poll_cv_.wait(lock, [&] { return stopping_ || jobs_followed(std::chrono::steady_clock::now()); });
       continue;
     }
     lock.unlock();

@@ -61,6 +61,8 @@ class EventLog {
   std::int64_t size() const;
 
  private:
+  void add(std::string name, std::string data, bool last);
+
   const std::size_t keep_;
   mutable std::mutex mutex_;
   mutable std::condition_variable changed_;
@@ -121,6 +123,7 @@ class JobFeeds {
  private:
   void watch(const std::string& id, JobFeed* feed);
   void poll_jobs();
+  bool jobs_followed(std::chrono::steady_clock::time_point now) const;  // mutex_ held
 
   std::function<client::Client()> connect_;
   FeedOptions options_;
