@@ -20,10 +20,10 @@
 #include <vector>
 
 #include "dashboard/page.hpp"
-#include "evo/command_line.hpp"
 #include "dashboard/server.hpp"
 #include "evo/atomic_file.hpp"
 #include "evo/champion.hpp"
+#include "evo/command_line.hpp"
 #include "evo/progress.hpp"
 #include "evo_client.hpp"
 #include "format.hpp"
@@ -393,25 +393,26 @@ int main(int argc, char** argv) {
       command = [&] {
         const auto champion = evo::read_champion(champion_file);
         if (!champion) return fail(champion.status());
-        const auto model = evo::compile_job(champion->spec);
-        if (!model) return fail(model.status());
-        // the trajectory and the 3D view are a robot's motion: an analytic champion has none
-        for (const auto& [flag, path] : {std::pair{"--trajectory", &trajectory_path}, std::pair{"--html", &html_path}}) {
-          if (!path->empty() && model->kind == evo::TaskKind::kAnalytic)
-            return fail(evo::invalid_argument(std::string(flag) + ": only a robot champion (task walk or goal) has a "
-                                              "motion to write; this champion's task is " + champion->spec.task()));
-        }
         if (!html_path.empty() && !evo::dashboard::page_built())
           return fail(evo::failed_precondition(std::string("--html: ") + evo::dashboard::kPageMissing));
         const auto r = evo::replay_champion(*champion);
         if (!r) return fail(r.status());
+        // the trajectory and the 3D view are a robot's motion: an analytic champion has none
+        for (const auto& [flag, path] :
+             {std::pair{"--trajectory", &trajectory_path}, std::pair{"--html", &html_path}}) {
+          if (!path->empty() && !r->motion)
+            return fail(evo::invalid_argument(std::string(flag) +
+                                              ": only a robot champion (task walk or goal) has a "
+                                              "motion to write; this champion's task is " +
+                                              champion->spec.task()));
+        }
         const std::int64_t frames = r->motion ? r->motion->frames() : 0;
-        if (!trajectory_path.empty() && r->motion) {
-          if (evo::Status s = evo::write_trajectory_csv(*model->robot, *r->motion, trajectory_path); !s.is_ok())
+        if (!trajectory_path.empty()) {
+          if (evo::Status s = evo::write_trajectory_csv(*r->model.robot, *r->motion, trajectory_path); !s.is_ok())
             return fail(s);
         }
-        if (!html_path.empty() && r->motion) {
-          const std::string page = evo::dashboard::replay_page(evo::replay_scene_json(*champion, *model, *r));
+        if (!html_path.empty()) {
+          const std::string page = evo::dashboard::replay_page(evo::replay_scene_json(*champion, *r));
           if (evo::Status s = evo::write_file_atomically(html_path, page); !s.is_ok()) return fail(s);
         }
         if (common.json) {
@@ -423,10 +424,9 @@ int main(int argc, char** argv) {
         } else {
           fmt::print("replay: {} from generation {}: fitness {}, recorded {}: {}\n", champion->spec.task(),
                      champion->generation, r->fitness, champion->fitness, r->identical ? "identical" : "DIFFERENT");
-          if (!trajectory_path.empty() && r->motion)
-            fmt::print("trajectory: {} frames written to {}\n", frames, trajectory_path);
-          if (!html_path.empty() && r->motion) fmt::print("3D replay: {}\n", html_path);
-          if (r->gait) fmt::print("{}", evo::sim::gait_report_text(*r->gait, model->check));
+          if (!trajectory_path.empty()) fmt::print("trajectory: {} frames written to {}\n", frames, trajectory_path);
+          if (!html_path.empty()) fmt::print("3D replay: {}\n", html_path);
+          if (r->gait) fmt::print("{}", evo::sim::gait_report_text(*r->gait, r->model.check));
         }
         return r->identical ? evo::client::kExitOk : evo::client::kExitError;
       };
@@ -442,8 +442,7 @@ int main(int argc, char** argv) {
     add_common(sub, common);
     sub->add_option("--listen", listen_address, "host:port to serve the page on (port 0: any free port)")
         ->capture_default_str();
-    sub->add_option("--max-connections", max_connections,
-                    "requests served at once, open pages' live streams included")
+    sub->add_option("--max-connections", max_connections, "requests served at once, open pages' live streams included")
         ->capture_default_str()
         ->check(CLI::Range(4, 65536));
     sub->callback([&] {

@@ -284,11 +284,9 @@ void Server::add_routes() {
     if (auto scene = replays_->find(header.sha256())) return res.set_content(std::move(*scene), "application/json");
     auto champion = parse_champion(*bytes, id + " champion");
     if (!champion) return answer_error(res, champion.status());
-    auto model = compile_job(champion->spec);
-    if (!model) return answer_error(res, model.status());
     auto replay = replay_champion(*champion);
     if (!replay) return answer_error(res, replay.status());
-    std::string scene = replay_scene_json(*champion, *model, *replay);
+    std::string scene = replay_scene_json(*champion, *replay);
     replays_->add(header.sha256(), scene);
     res.set_content(std::move(scene), "application/json");
   });

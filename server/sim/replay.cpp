@@ -61,28 +61,30 @@ Expected<float> replay_robot(const JobModel& m, const ChampionRecord& champion, 
 }  // namespace
 
 Expected<ReplayResult> replay_champion(const ChampionRecord& champion) {
-  auto model = compile_job(champion.spec);
-  if (!model) return model.status();
+  auto compiled = compile_job(champion.spec);
+  if (!compiled) return compiled.status();
   ReplayResult r{};
-  if (model->kind == TaskKind::kAnalytic) {
+  r.model = std::move(*compiled);
+  const JobModel& m = r.model;
+  if (m.kind == TaskKind::kAnalytic) {
     const int row = 0;
-    const tasks::GenomeBatch batch{champion.genes.data(), model->length, model->length, &row, 1};
+    const tasks::GenomeBatch batch{champion.genes.data(), m.length, m.length, &row, 1};
     ThreadPool calling_thread(1);  // one genome: never starts a thread
-    tasks::evaluate_analytic_ref(model->task, batch, &r.fitness, calling_thread);
+    tasks::evaluate_analytic_ref(m.task, batch, &r.fitness, calling_thread);
   } else {
     // the episode and the gait report on this thread (a caller's thread that uses ODE already keeps its guard)
     std::optional<sim::ThreadPhysics> physics;
     EVO_RETURN_IF_ERROR(sim::use_ode_on_this_thread(physics));
     Trajectory motion;
-    auto episode = replay_robot(*model, champion, motion);
+    auto episode = replay_robot(m, champion, motion);
     if (!episode) return episode.status();
     r.fitness = *episode;
-    if (!model->destinations.empty() && motion.frames() > 0) {
-      const double* torso = motion.pose(0, model->robot->torso);
-      r.goal = Destination{torso[0] + model->destinations.front().x, torso[1] + model->destinations.front().y};
+    if (!m.destinations.empty() && motion.frames() > 0) {
+      const double* torso = motion.pose(0, m.robot->torso);
+      r.goal = Destination{torso[0] + m.destinations.front().x, torso[1] + m.destinations.front().y};
     }
     r.motion = std::move(motion);
-    auto gait = sim::gait_report(*model, champion.genes, champion.norm);
+    auto gait = sim::gait_report(m, champion.genes, champion.norm);
     if (!gait) return gait.status();
     r.gait = std::move(*gait);
   }
@@ -104,7 +106,8 @@ Status write_trajectory_csv(const RobotModel& robot, const Trajectory& motion, c
   return write_file_atomically(path, std::string_view(out.data(), out.size()));
 }
 
-std::string replay_scene_json(const ChampionRecord& champion, const JobModel& model, const ReplayResult& replay) {
+std::string replay_scene_json(const ChampionRecord& champion, const ReplayResult& replay) {
+  const JobModel& model = replay.model;
   using nlohmann::json;
   json scene = {{"format", "evo.replay"},
                 {"version", 1},

@@ -40,6 +40,7 @@ struct Trajectory {
 
 // What a replay found.
 struct ReplayResult {
+  JobModel model;                       // the champion's job, compiled: what was replayed
   float fitness;                        // recomputed now
   bool identical;                       // same bits as the recorded fitness
   std::optional<Trajectory> motion;     // robot tasks: the first episode's motion
@@ -57,6 +58,6 @@ Status write_trajectory_csv(const RobotModel& robot, const Trajectory& motion, c
 
 // The replay as one JSON object for the 3D view (client/dashboard): the robot's bodies (name, shape, foot or
 // not), the motion (frame dt, poses, contacts), the goal, the gait report and the fitness.
-std::string replay_scene_json(const ChampionRecord& champion, const JobModel& model, const ReplayResult& replay);
+std::string replay_scene_json(const ChampionRecord& champion, const ReplayResult& replay);
 
 }  // namespace evo
