@@ -83,6 +83,12 @@ grpc::Status Client::resume_job(const std::string& id, v1::Job* job) {
   return job_call(&v1::Evo::StubInterface::ResumeJob, id, job);
 }
 
+grpc::Status Client::extend_job(const v1::ExtendJobRequest& request, v1::Job* job) {
+  grpc::ClientContext context;
+  set_call_deadline(&context);
+  return stub_->ExtendJob(&context, request, job);
+}
+
 grpc::Status Client::get_server_info(v1::ServerInfo* info) {
   grpc::ClientContext context;
   set_call_deadline(&context);

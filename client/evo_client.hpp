@@ -87,6 +87,7 @@ class Client {
   grpc::Status cancel_job(const std::string& id, v1::Job* job);
   grpc::Status pause_job(const std::string& id, v1::Job* job);
   grpc::Status resume_job(const std::string& id, v1::Job* job);
+  grpc::Status extend_job(const v1::ExtendJobRequest& request, v1::Job* job);
   grpc::Status get_server_info(v1::ServerInfo* info);
 
   // ListJobs; with `all_pages`, follows next_page_token and returns every page's jobs in one response.
@@ -124,13 +125,13 @@ Client connect(const std::string& address);
 
 // evoctl's exit codes.
 inline constexpr int kExitOk = 0;
-inline constexpr int kExitError = 1;               // anything else, or a local error (file I/O, checksum mismatch)
+inline constexpr int kExitError = 1;                // anything else, or a local error (file I/O, checksum mismatch)
 inline constexpr int kExitUsage = evo::kExitUsage;  // bad command line or job file, INVALID_ARGUMENT, OUT_OF_RANGE
-inline constexpr int kExitNotFound = 3;            // NOT_FOUND
-inline constexpr int kExitFailedPrecondition = 4;  // FAILED_PRECONDITION: the job's state does not allow it
-inline constexpr int kExitUnavailable = 5;         // UNAVAILABLE, DEADLINE_EXCEEDED: the server is not reachable
-inline constexpr int kExitResourceExhausted = 6;   // RESOURCE_EXHAUSTED: the job can never fit the server
-inline constexpr int kExitCancelled = 7;           // watch: the job ended CANCELLED
+inline constexpr int kExitNotFound = 3;             // NOT_FOUND
+inline constexpr int kExitFailedPrecondition = 4;   // FAILED_PRECONDITION: the job's state does not allow it
+inline constexpr int kExitUnavailable = 5;          // UNAVAILABLE, DEADLINE_EXCEEDED: the server is not reachable
+inline constexpr int kExitResourceExhausted = 6;    // RESOURCE_EXHAUSTED: the job can never fit the server
+inline constexpr int kExitCancelled = 7;            // watch: the job ended CANCELLED
 
 // What evoctl does with one gRPC status code: its exit code, and what to tell the user to do.
 struct StatusClass {

@@ -129,11 +129,10 @@ int watch(Client& client, const std::string& id, std::int64_t from, int every, b
   }
 }
 
-// a job request that prints the job's new state (cancel, pause, resume)
-using JobCall = grpc::Status (Client::*)(const std::string&, v1::Job*);
-int change_state(Client& client, JobCall call, const std::string& id, bool json) {
+// a job request that prints the job's new state (cancel, pause, resume, extend)
+int change_state(Client& client, const std::function<grpc::Status(v1::Job*)>& call, const std::string& id, bool json) {
   v1::Job job;
-  if (grpc::Status s = (client.*call)(id, &job); !s.ok())
+  if (grpc::Status s = call(&job); !s.ok())
     return fail(
         s, client,
         s.error_code() == grpc::StatusCode::FAILED_PRECONDITION ? "`evoctl status " + id + "` shows its state" : "");
@@ -323,6 +322,7 @@ int main(int argc, char** argv) {
   }
 
   // cancel, pause, resume
+  using JobCall = grpc::Status (Client::*)(const std::string&, v1::Job*);
   const std::vector<std::tuple<const char*, const char*, JobCall>> state_calls = {
       {"cancel", "stop a job for good after its current generation", &Client::cancel_job},
       {"pause", "stop a queued or running job after its current generation, keeping its checkpoint",
@@ -336,7 +336,38 @@ int main(int argc, char** argv) {
     sub->callback([&, call = call] {
       command = [&, call] {
         Client client = connect_to(common);
-        return change_state(client, call, job_id, common.json);
+        return change_state(
+            client, [&](v1::Job* job) { return (client.*call)(job_id, job); }, job_id, common.json);
+      };
+    });
+  }
+
+  // extend
+  std::optional<std::int64_t> extend_generations;
+  std::optional<float> extend_target;
+  std::optional<double> extend_seconds;
+  {
+    CLI::App* sub = app.add_subcommand(
+        "extend", "run a job that its budget ended further: it continues from its final state under the new budget");
+    add_common(sub, common);
+    sub->add_option("JOB", job_id, "job id")->required();
+    add_optional(sub, "--generations", extend_generations, "new budget.generations");
+    add_optional(sub, "--target-fitness", extend_target, "new budget.target_fitness");
+    add_optional(sub, "--max-seconds", extend_seconds, "new budget.max_seconds, s");
+    sub->callback([&] {
+      command = [&] {
+        if (!extend_generations && !extend_target && !extend_seconds) {
+          std::fprintf(stderr, "evoctl: extend needs --generations, --target-fitness or --max-seconds\n");
+          return evo::client::kExitUsage;
+        }
+        v1::ExtendJobRequest request;
+        request.set_id(job_id);
+        if (extend_generations) request.mutable_budget()->set_generations(*extend_generations);
+        if (extend_target) request.mutable_budget()->set_target_fitness(*extend_target);
+        if (extend_seconds) request.mutable_budget()->set_max_seconds(*extend_seconds);
+        Client client = connect_to(common);
+        return change_state(
+            client, [&](v1::Job* job) { return client.extend_job(request, job); }, job_id, common.json);
       };
     });
   }

@@ -11,9 +11,9 @@
 #include <limits>
 #include <string>
 
-#include "evo/command_line.hpp"
 #include "es/engine.hpp"
 #include "evo/atomic_file.hpp"
+#include "evo/command_line.hpp"
 #include "evo/job_spec.hpp"
 #include "evo/progress.hpp"
 #include "evo/spec_flags.hpp"
@@ -53,12 +53,17 @@ class RunPrinter final : public evo::jobs::RunHooks {
     return evo::Status::ok();
   }
 
-  evo::Status checkpoint(const evo::es::Snapshot& snapshot, const std::string& champion_file, bool final) override {
+  evo::Status champion(std::int64_t, const std::string& champion_file, bool final) override {
     if (!final || champion_path_.empty()) return evo::Status::ok();
     if (champion_file.empty()) {
       return evo::failed_precondition("no individual had a finite fitness; no champion written");
     }
-    EVO_RETURN_IF_ERROR(evo::write_file_atomically(champion_path_, champion_file));
+    return evo::write_file_atomically(champion_path_, champion_file);
+  }
+
+  // the final checkpoint follows the final champion: its line names what was written
+  evo::Status checkpoint(const evo::es::Snapshot& snapshot, bool final) override {
+    if (!final || champion_path_.empty()) return evo::Status::ok();
     champion_line_ = fmt::format("champion: fitness {} from generation {} written to {}", snapshot.champion.fitness,
                                  snapshot.champion.generation, champion_path_);
     return evo::Status::ok();

@@ -19,9 +19,9 @@
 #include <cstdlib>
 #include <thread>
 
-#include "evo/command_line.hpp"
 #include "es/engine.hpp"
 #include "evo/champion.hpp"
+#include "evo/command_line.hpp"
 #include "jobs/job_manager.hpp"
 #include "rpc/evo_service.hpp"
 
@@ -53,7 +53,7 @@ int main(int argc, char** argv) {
   app.add_option("--worker-threads", config.worker_threads, "CPU threads per job (0: one per core)")
       ->check(CLI::Range(0, 1024))
       ->capture_default_str();
-  app.add_option("--checkpoint-every", config.checkpoint_every, "generations between checkpoints")
+  app.add_option("--checkpoint-every", config.checkpoint_every, "generations between checkpoints and kept champions")
       ->check(CLI::Range(1, 1 << 30))
       ->capture_default_str();
   app.add_option("--checkpoint-seconds", config.checkpoint_seconds,

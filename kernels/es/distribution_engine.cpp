@@ -98,6 +98,13 @@ class CpuDistributionEngine final : public Engine {
     return s;
   }
 
+  Expected<ChampionCopy> champion() override {
+    ChampionCopy out{*view_.champion, {}};
+    const float* row = row_of(c_, view_, champion_row(c_));
+    if (out.champion.slot >= 0) out.genes.assign(row, row + c_.length);
+    return out;
+  }
+
   Status restore(const Snapshot& s) override {
     EVO_RETURN_IF_ERROR(check_distribution_snapshot(c_, s));
     EVO_RETURN_IF_ERROR(for_each_state_array(s, view_, [](const std::vector<float>& from, float* to) {

@@ -118,6 +118,16 @@ class CudaDistributionEngine final : public Engine {
     return s;
   }
 
+  Expected<ChampionCopy> champion() override {
+    ChampionCopy out;
+    EVO_RETURN_IF_ERROR(download(&out.champion, view_.champion, sizeof out.champion));
+    if (out.champion.slot >= 0) {
+      out.genes.resize(static_cast<std::size_t>(c_.length));
+      EVO_RETURN_IF_ERROR(download(out.genes.data(), row_of(c_, view_, champion_row(c_)), c_.length * sizeof(float)));
+    }
+    return out;
+  }
+
   Status restore(const Snapshot& s) override {
     EVO_RETURN_IF_ERROR(check_distribution_snapshot(c_, s));
     EVO_RETURN_IF_ERROR(for_each_state_array(s, view_, [&](const std::vector<float>& from, float* to) {

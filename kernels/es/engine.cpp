@@ -245,6 +245,15 @@ class CpuEngine final : public Engine {
 
   Expected<Snapshot> snapshot() override { return make_snapshot(c_, generation_, state_.view); }
 
+  Expected<ChampionCopy> champion() override {
+    ChampionCopy out{*state_.view.champion, {}};
+    if (out.champion.slot >= 0) {
+      const float* row = state_.view.genes + static_cast<std::size_t>(out.champion.slot) * c_.row_stride;
+      out.genes.assign(row, row + c_.length);
+    }
+    return out;
+  }
+
   Status restore(const Snapshot& s) override {
     EVO_RETURN_IF_ERROR(check_snapshot(c_, s));
     apply_snapshot(c_, s, state_.view);

@@ -57,6 +57,12 @@ struct Snapshot {
   std::vector<double> task_state;
 };
 
+// The champion and a host copy of its genes: one row, where a snapshot copies the whole state.
+struct ChampionCopy {
+  Champion champion{};
+  std::vector<float> genes;  // [L], empty before a finite fitness
+};
+
 // Evaluates genomes for a task this library does not know (the robot tasks of server/sim).
 class TaskEvaluator {
  public:
@@ -96,6 +102,8 @@ class Engine {
 
   // A host copy of the whole state.
   virtual Expected<Snapshot> snapshot() = 0;
+  // A host copy of the champion alone (as in snapshot()).
+  virtual Expected<ChampionCopy> champion() = 0;
   // Replaces the whole state with a snapshot taken after start() or tell() by an engine of
   // the same job, on either backend; evaluate / tell then continue exactly as there.
   // Refuses (invalid_argument, naming the field, its value and the limit) a snapshot of

@@ -177,6 +177,22 @@ class CudaEngine final : public Engine {
     return make_snapshot(c_, generation_, h);
   }
 
+  Expected<ChampionCopy> champion() override {
+    ChampionCopy out;
+    const auto download = [&](void* to, const void* from, std::size_t bytes) -> Status {
+      EVO_CUDA_RETURN_IF_ERROR(cudaMemcpyAsync(to, from, bytes, cudaMemcpyDeviceToHost, stream_));
+      return gpu::cuda_status(cudaStreamSynchronize(stream_), "champion copy");
+    };
+    EVO_RETURN_IF_ERROR(download(&out.champion, view_.champion, sizeof out.champion));
+    if (out.champion.slot >= 0) {
+      out.genes.resize(static_cast<std::size_t>(c_.length));
+      EVO_RETURN_IF_ERROR(download(out.genes.data(),
+                                   view_.genes + static_cast<std::size_t>(out.champion.slot) * c_.row_stride,
+                                   c_.length * sizeof(float)));
+    }
+    return out;
+  }
+
   Status restore(const Snapshot& s) override {
     EVO_RETURN_IF_ERROR(check_snapshot(c_, s));
     // a host image of the arena up to the sort scratch, laid out as on the device (the

@@ -3,6 +3,7 @@
 // job_watch and job_queries.cpp.
 #include "jobs/job_manager.hpp"
 
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include "es/engine.hpp"
@@ -19,6 +20,34 @@ namespace {
 constexpr std::size_t kMaxIdBytes = 64;
 
 Status not_found(const std::string& id) { return {StatusCode::kNotFound, "no job has id \"" + id + "\""}; }
+
+// The compiled job with its backend resolved, or why this server can never run it (what only has to
+// wait is queued).
+Expected<JobModel> runnable_model(const v1::JobSpec& wire) {
+  auto model = compile_job(wire);
+  if (!model) return model.status();
+  // refuse what can never run here; what only has to wait is queued
+  const std::optional<gpu::DeviceInfo> device = gpu::cuda_device_info();
+  auto backend = es::resolve_backend(*model, device.has_value());
+  if (!backend) return backend.status();
+  EVO_RETURN_IF_ERROR(sim::check_placement(*model, *backend, device.has_value()));
+  const std::uint64_t bytes = es::state_bytes(*model);
+  if (*backend == Backend::kCpu && bytes > es::cpu_state_limit_bytes()) {
+    return resource_exhausted("the job needs " + std::to_string(bytes) +
+                              " bytes of host memory; the CPU backend "
+                              "allows " +
+                              std::to_string(es::cpu_state_limit_bytes()) +
+                              " (half of this machine's): use fewer individuals or genes");
+  }
+  if (*backend == Backend::kCuda && bytes > device->total_bytes) {
+    return resource_exhausted("the job needs " + std::to_string(bytes) + " bytes of device memory; " + device->name +
+                              " has " + std::to_string(device->total_bytes) + " in all (" +
+                              std::to_string(device->free_bytes) + " free): use fewer individuals or genes");
+  }
+
+  model->backend = *backend;
+  return model;
+}
 
 }  // namespace
 
@@ -43,29 +72,9 @@ Expected<std::shared_ptr<JobManager::Entry>> JobManager::find(const std::string&
 Status JobManager::save(const Entry& entry) { return store_->save_job(entry.job); }
 
 Expected<v1::Job> JobManager::submit(const v1::JobSpec& wire) {
-  auto model = compile_job(wire);
+  auto model = runnable_model(wire);
   if (!model) return model.status();
-
-  // refuse what can never run here; what only has to wait is queued
-  const std::optional<gpu::DeviceInfo> device = gpu::cuda_device_info();
-  auto backend = es::resolve_backend(*model, device.has_value());
-  if (!backend) return backend.status();
-  EVO_RETURN_IF_ERROR(sim::check_placement(*model, *backend, device.has_value()));
   const std::uint64_t bytes = es::state_bytes(*model);
-  if (*backend == Backend::kCpu && bytes > es::cpu_state_limit_bytes()) {
-    return resource_exhausted("the job needs " + std::to_string(bytes) +
-                              " bytes of host memory; the CPU backend "
-                              "allows " +
-                              std::to_string(es::cpu_state_limit_bytes()) +
-                              " (half of this machine's): use fewer individuals or genes");
-  }
-  if (*backend == Backend::kCuda && bytes > device->total_bytes) {
-    return resource_exhausted("the job needs " + std::to_string(bytes) + " bytes of device memory; " + device->name +
-                              " has " + std::to_string(device->total_bytes) + " in all (" +
-                              std::to_string(device->free_bytes) + " free): use fewer individuals or genes");
-  }
-
-  model->backend = *backend;
   const WakeWatchers wake(*this);
   std::lock_guard lock(mu_);
   if (shutting_down_) return unavailable("evod is shutting down and accepts no jobs");
@@ -157,6 +166,56 @@ Expected<v1::Job> JobManager::resume(const std::string& id) {
   changed(e);
   schedule();
   return e.job;
+}
+
+Expected<v1::Job> JobManager::extend(const v1::ExtendJobRequest& request) {
+  const std::string& id = request.id();
+  const v1::Budget& more = request.budget();
+  if (!more.has_generations() && !more.has_target_fitness() && !more.has_max_seconds()) {
+    return invalid_argument(
+        "budget sets no field: give budget.generations, budget.target_fitness or budget.max_seconds");
+  }
+  const WakeWatchers wake(*this);
+  std::lock_guard lock(mu_);
+  auto found = find(id);
+  if (!found) return found.status();
+  Entry& e = **found;
+  v1::Job& job = e.job;
+  if (job.state() != v1::JOB_STATE_SUCCEEDED) {
+    return failed_precondition(id + " is " + state_name(job.state()) +
+                               ": only a job that its budget ended (SUCCEEDED) is extended" +
+                               (is_final(job.state()) ? "" : "; change a live job's budget by cancelling it first"));
+  }
+  if (job.checkpoint_generation() != job.generation() || !store_->has_checkpoint(id)) {
+    return failed_precondition(id +
+                               " has no final state kept (it ended under an evod that did not keep them): it "
+                               "cannot continue");
+  }
+  v1::JobSpec spec = job.spec();
+  spec.mutable_budget()->MergeFrom(more);
+  auto model = runnable_model(spec);
+  if (!model) return model.status();
+  if (const char* limit = budget_reached(*model, job.generation(), job.best_fitness(), job.running_seconds())) {
+    return failed_precondition(
+        fmt::format("{} is at generation {} (best fitness {}, {:.1f} s): the new budget's {} is "
+                    "already reached",
+                    id, job.generation(), job.best_fitness(), job.running_seconds(), limit));
+  }
+  // the record on disk first: a failed write leaves the job as it was
+  v1::Job extended = job;
+  *extended.mutable_spec() = model->spec;
+  extended.set_generations_budget(model->generations);
+  extended.set_state(v1::JOB_STATE_QUEUED);
+  extended.clear_finished_at();
+  extended.set_message("extended: continues from generation " + std::to_string(job.generation()));
+  EVO_RETURN_IF_ERROR(store_->save_job(extended));
+  job = std::move(extended);
+  e.model = std::move(*model);
+  spdlog::info("{}: {} to {} generations", id, job.message(), job.generations_budget());
+  changed(e);
+  const v1::Job answer = job;  // as extended: it may be running already when schedule() returns
+  schedule();
+  return answer;
 }
 
 void JobManager::shutdown() {

@@ -82,6 +82,8 @@ class JobManager {
   Expected<v1::Job> cancel(const std::string& id);
   Expected<v1::Job> pause(const std::string& id);
   Expected<v1::Job> resume(const std::string& id);
+  // Queues a succeeded job to continue from its final state under a larger budget (ExtendJob).
+  Expected<v1::Job> extend(const v1::ExtendJobRequest& request);
   Expected<v1::GetHistoryResponse> history(const v1::GetHistoryRequest& request) const;
   Expected<ChampionFile> champion(const std::string& id, std::optional<std::int64_t> generation) const;
   Expected<std::unique_ptr<JobWatch>> watch(const std::string& id, std::int64_t from_generation);

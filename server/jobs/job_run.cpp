@@ -44,27 +44,32 @@ class JobManager::Hooks final : public RunHooks {
       }
       m_.take_wakes(*entry_);
       spdlog::debug("{}: generation {}/{}: best ever {:.7g}, max {:.7g}, mean {:.7g}, std {:.4g} ({:.3f} s)", job.id(),
-                   report.generation(), job.generations_budget(), report.best_ever(), report.max(), report.mean(),
-                   report.std(), report.es_seconds() + report.evaluation_seconds());
+                    report.generation(), job.generations_budget(), report.best_ever(), report.max(), report.mean(),
+                    report.std(), report.es_seconds() + report.evaluation_seconds());
     }
     return Status::ok();
   }
 
-  Status checkpoint(const es::Snapshot& snapshot, const std::string& champion_file, bool final) override {
+  Status champion(std::int64_t as_of, const std::string& champion_file, bool) override {
+    if (champion_file.empty()) return Status::ok();
+    return m_.store_->save_champion(entry_->job.id(), as_of, champion_file);
+  }
+
+  Status checkpoint(const es::Snapshot& snapshot, bool final) override {
     const std::string& id = entry_->job.id();
-    if (!champion_file.empty()) EVO_RETURN_IF_ERROR(m_.store_->save_champion(id, snapshot.generation, champion_file));
-    // at the end only the history must be durable: the run's owner saves the final record, then
-    // drops the checkpoint (a crash in between finds the checkpoint and ends the job again)
-    if (final) return m_.store_->sync_history(id);
+    // the final state stays (ExtendJob continues from it); the run's owner then saves the final
+    // record (a crash in between finds the checkpoint and ends the job again)
     EVO_RETURN_IF_ERROR(m_.store_->save_checkpoint(id, snapshot));
     const WakeWatchers wake(m_);
     std::lock_guard lock(m_.mu_);
     entry_->job.set_checkpoint_generation(snapshot.generation);
+    if (final) return Status::ok();
     // the info log's progress: a line a checkpoint (the generations between them are at debug)
     const v1::Job& job = entry_->job;
-    spdlog::info("{}: checkpoint at generation {}/{}: best ever {:.7g} (bred in generation {}), {} evaluations in {:.1f} s",
-                 id, snapshot.generation, job.generations_budget(), job.best_fitness(), job.best_generation(),
-                 job.evaluations(), job.running_seconds());
+    spdlog::info(
+        "{}: checkpoint at generation {}/{}: best ever {:.7g} (bred in generation {}), {} evaluations in {:.1f} s", id,
+        snapshot.generation, job.generations_budget(), job.best_fitness(), job.best_generation(), job.evaluations(),
+        job.running_seconds());
     m_.changed(*entry_);
     if (Status s = m_.save(*entry_); !s.is_ok()) {
       spdlog::warn("{}: record not saved at its checkpoint (rewritten at the next change): {}", id, s.message());
@@ -138,8 +143,11 @@ void JobManager::run(std::shared_ptr<Entry> entry) {
     spdlog::info("{}: {}: {}", job.id(), state_name(job.state()), job.message());
     entry->running = false;
     entry->device_bytes = 0;
-    // the final record first, then the checkpoint goes: a crash between them only ends the job again
-    if (save(*entry).is_ok() && is_final(job.state())) store_->drop_checkpoint(job.id()).is_ok();
+    // the final record first, then the checkpoint goes (a crash between them only ends the job again), except
+    // a succeeded job's: ExtendJob continues from it
+    if (save(*entry).is_ok() && is_final(job.state()) && job.state() != v1::JOB_STATE_SUCCEEDED) {
+      store_->drop_checkpoint(job.id()).is_ok();
+    }
     changed(*entry);
     schedule();
   }

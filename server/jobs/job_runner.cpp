@@ -28,15 +28,14 @@ v1::GenerationReport make_report(const es::GenerationStats& s) {
   return r;
 }
 
-// The budget limit that `stats` has reached, or nullptr.
-const char* budget_reached(const JobModel& m, const es::GenerationStats& stats, double running_seconds) {
-  if (stats.generation >= m.generations) return "generations";
-  if (m.target_fitness && stats.best_ever >= *m.target_fitness) return "target_fitness";
+}  // namespace
+
+const char* budget_reached(const JobModel& m, std::int64_t generation, float best_ever, double running_seconds) {
+  if (generation >= m.generations) return "generations";
+  if (m.target_fitness && best_ever >= *m.target_fitness) return "target_fitness";
   if (m.max_seconds && running_seconds >= *m.max_seconds) return "max_seconds";
   return nullptr;
 }
-
-}  // namespace
 
 Expected<RunResult> run_job(const RunSetup& setup, RunHooks& hooks) {
   const JobModel& m = setup.model;
@@ -65,20 +64,31 @@ Expected<RunResult> run_job(const RunSetup& setup, RunHooks& hooks) {
   const auto note_champion = [&](const es::GenerationStats& s) {
     if (walk && s.best_ever_generation == s.generation) walk->note_champion();
   };
+  es::GenerationStats stats{};  // of the last generation done
+  // the champion as of `as_of`: its file when it changed since the last call, or at the end
+  const auto champion = [&](std::int64_t as_of, bool final) -> Status {
+    auto copy = engine.champion();
+    if (!copy) return copy.status();
+    std::string file;
+    const es::Champion& c = copy->champion;
+    if (c.slot >= 0 && (final || c.generation != saved_champion_generation || c.fitness != saved_champion_fitness)) {
+      file = format_champion(m, {m.spec, engine.backend(), c.generation, c.fitness, copy->genes, setup.id,
+                                 walk ? walk->champion_norm() : ObservationNorm{}});
+      saved_champion_generation = c.generation;
+      saved_champion_fitness = c.fitness;
+    }
+    return hooks.champion(as_of, file, final);
+  };
   const auto checkpoint = [&](bool final) -> Status {
     auto snap = engine.snapshot();
     if (!snap) return snap.status();
     if (walk) snap->task_state = walk->state();
-    std::string champion;
-    const es::Champion& c = snap->champion;
-    if (c.slot >= 0 && (final || c.generation != saved_champion_generation || c.fitness != saved_champion_fitness)) {
-      champion = format_champion(
-          m, {m.spec, engine.backend(), c.generation, c.fitness, snap->champion_genes, setup.id,
-                         walk ? walk->champion_norm() : ObservationNorm{}});
-      saved_champion_generation = c.generation;
-      saved_champion_fitness = c.fitness;
-    }
-    return hooks.checkpoint(*snap, champion, final);
+    return hooks.checkpoint(*snap, final);
+  };
+  // the end of the run: its champion, then its state (from which ExtendJob continues)
+  const auto finish = [&]() -> Status {
+    EVO_RETURN_IF_ERROR(champion(stats.generation, true));
+    return checkpoint(true);
   };
 
   // the physics part of a report: what the walk evaluator did since `before`
@@ -101,7 +111,6 @@ Expected<RunResult> run_job(const RunSetup& setup, RunHooks& hooks) {
     return hooks.generation_done(report);
   };
 
-  es::GenerationStats stats{};
   if (setup.resume) {
     EVO_RETURN_IF_ERROR(engine.restore(*setup.resume));
     if (walk) EVO_RETURN_IF_ERROR(walk->restore(setup.resume->task_state));
@@ -118,19 +127,23 @@ Expected<RunResult> run_job(const RunSetup& setup, RunHooks& hooks) {
     report.set_evaluation_seconds(seconds_since(t));  // generation 0 is drawing and evaluating
     add_physics(report, {});
     EVO_RETURN_IF_ERROR(report_done(report));
+    EVO_RETURN_IF_ERROR(champion(stats.generation, false));
     EVO_RETURN_IF_ERROR(checkpoint(false));
   }
 
   std::int64_t checkpointed = stats.generation;
   double checkpointed_at = reported_seconds;
   while (true) {
-    if (const char* limit = budget_reached(m, stats, reported_seconds)) {
-      EVO_RETURN_IF_ERROR(checkpoint(true));
+    if (const char* limit = budget_reached(m, stats.generation, stats.best_ever, reported_seconds)) {
+      EVO_RETURN_IF_ERROR(finish());
       return RunResult{StopRequest::kNone, limit};
     }
     if (const StopRequest stop = hooks.stop_requested(); stop != StopRequest::kNone) {
-      if (stop == StopRequest::kCancel || checkpointed != stats.generation) {
-        EVO_RETURN_IF_ERROR(checkpoint(stop == StopRequest::kCancel));
+      if (stop == StopRequest::kCancel) {
+        EVO_RETURN_IF_ERROR(finish());
+      } else if (checkpointed != stats.generation) {
+        EVO_RETURN_IF_ERROR(champion(stats.generation, false));
+        EVO_RETURN_IF_ERROR(checkpoint(false));
       }
       return RunResult{stop, ""};
     }
@@ -149,8 +162,10 @@ Expected<RunResult> run_job(const RunSetup& setup, RunHooks& hooks) {
     report.set_evaluation_seconds(std::chrono::duration<double>(t1 - t0).count());
     add_physics(report, before);
     EVO_RETURN_IF_ERROR(report_done(report));
-    if (stats.generation % setup.checkpoint_every == 0 &&
-        reported_seconds - checkpointed_at >= setup.checkpoint_seconds) {
+    if (stats.generation % setup.checkpoint_every != 0) continue;
+    // every checkpoint_every generations the champion is kept; the state too, unless the last was too recent
+    EVO_RETURN_IF_ERROR(champion(stats.generation, false));
+    if (reported_seconds - checkpointed_at >= setup.checkpoint_seconds) {
       EVO_RETURN_IF_ERROR(checkpoint(false));
       checkpointed = stats.generation;
       checkpointed_at = reported_seconds;

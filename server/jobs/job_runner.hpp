@@ -22,8 +22,8 @@ struct RunSetup {
   std::string id;                      // job id, for champion provenance and logs
   JobModel model;                      // the compiled spec
   int threads = 0;                     // CPU threads of the job (0: one per core)
-  int checkpoint_every = 10;           // generations between checkpoints...
-  double checkpoint_seconds = 0.0;     // ...and at least this much running time, s (fast jobs checkpoint less)
+  int checkpoint_every = 10;           // generations between checkpoints and kept champions...
+  double checkpoint_seconds = 0.0;     // ...and at least this much running time between checkpoints, s
   std::optional<es::Snapshot> resume;  // restore this state instead of starting afresh
   double running_seconds = 0.0;        // running time before this run, s
 };
@@ -38,9 +38,13 @@ class RunHooks {
                        const std::string& controllers) = 0;
   // A generation has finished.
   virtual Status generation_done(const v1::GenerationReport& report) = 0;
-  // The state after `snapshot.generation`, with the champion file of that moment when the
-  // champion changed since the last call or `final` (else empty). `final`: the job ends here.
-  virtual Status checkpoint(const es::Snapshot& snapshot, const std::string& champion_file, bool final) = 0;
+  // The champion as of generation `as_of`, at generation 0, every checkpoint_every generations and
+  // before every checkpoint: its file when it changed since the last call or `final` (else empty).
+  // `final`: the job ends here.
+  virtual Status champion(std::int64_t as_of, const std::string& champion_file, bool final) = 0;
+  // The state after `snapshot.generation`, after the champion of that moment. `final`: the job ends
+  // here (its budget is reached, or it is cancelled); a budget's final state is what ExtendJob continues.
+  virtual Status checkpoint(const es::Snapshot& snapshot, bool final) = 0;
   // Polled before each generation.
   virtual StopRequest stop_requested() = 0;
 };
@@ -50,6 +54,10 @@ struct RunResult {
   StopRequest stopped_by = StopRequest::kNone;  // kNone: a budget limit was reached
   std::string budget;                           // which: "generations", "target_fitness" or "max_seconds"
 };
+
+// The budget limit ("generations", "target_fitness" or "max_seconds") that a job at `generation`, with
+// `best_ever` and `running_seconds`, has reached, or nullptr.
+const char* budget_reached(const JobModel& m, std::int64_t generation, float best_ever, double running_seconds);
 
 // Runs the job's generations on the calling thread.
 Expected<RunResult> run_job(const RunSetup& setup, RunHooks& hooks);

@@ -215,6 +215,11 @@ Expected<es::Snapshot> JobStore::load_checkpoint(const std::string& id) const {
 
 Status JobStore::sync_history(const std::string& id) { return sync_file(job_dir(id) + kHistoryFile); }
 
+bool JobStore::has_checkpoint(const std::string& id) const {
+  std::error_code ec;
+  return fs::is_regular_file(job_dir(id) + kCheckpointFile, ec);
+}
+
 Status JobStore::drop_checkpoint(const std::string& id) {
   std::error_code ec;
   fs::remove(job_dir(id) + kCheckpointFile, ec);

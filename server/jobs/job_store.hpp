@@ -4,8 +4,10 @@
 //     job.pb         the Job record (binary protobuf), replaced atomically on every state change
 //     history.pb     one length-delimited GenerationReport per generation, appended; fsynced
 //                    before each checkpoint, so reports up to the checkpoint are durable
-//     checkpoint.bin the engine state at the last checkpoint (kernels/es/checkpoint.hpp), atomic
-//     champions/G.json  the champion file as of generation G (at checkpoints and at the end)
+//     checkpoint.bin the engine state at the last checkpoint (kernels/es/checkpoint.hpp), atomic; a
+//                    succeeded job keeps its final one, from which ExtendJob continues
+//     champions/G.json  the champion file as of generation G (every checkpoint_every generations at
+//                    which it changed, and at the end)
 //
 // Recovery trusts the checkpoint: history beyond it and champions after it are dropped, and the
 // job recomputes those generations, which determinism makes identical.
@@ -57,6 +59,7 @@ class JobStore {
   Status sync_history(const std::string& id);
   // Removes the checkpoint of a job whose final record has been saved.
   Status drop_checkpoint(const std::string& id);
+  bool has_checkpoint(const std::string& id) const;
   // Writes the champion file as of generation `as_of`.
   Status save_champion(const std::string& id, std::int64_t as_of, const std::string& bytes);
   // The latest champion file at or before `as_of` (unset: the latest), and its generation.

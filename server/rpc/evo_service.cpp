@@ -142,6 +142,11 @@ grpc::ServerUnaryReactor* EvoService::ResumeJob(grpc::CallbackServerContext* con
   return reply(context, manager_.resume(request->id()), response);
 }
 
+grpc::ServerUnaryReactor* EvoService::ExtendJob(grpc::CallbackServerContext* context,
+                                                const v1::ExtendJobRequest* request, v1::Job* response) {
+  return reply(context, manager_.extend(*request), response);
+}
+
 grpc::ServerWriteReactor<v1::WatchJobEvent>* EvoService::WatchJob(grpc::CallbackServerContext*,
                                                                   const v1::WatchJobRequest* request) {
   auto watch = manager_.watch(request->id(), request->from_generation());

@@ -28,6 +28,8 @@ class EvoService final : public v1::Evo::CallbackService {
                                      v1::Job* response) override;
   grpc::ServerUnaryReactor* ResumeJob(grpc::CallbackServerContext* context, const v1::JobRequest* request,
                                       v1::Job* response) override;
+  grpc::ServerUnaryReactor* ExtendJob(grpc::CallbackServerContext* context, const v1::ExtendJobRequest* request,
+                                      v1::Job* response) override;
   grpc::ServerWriteReactor<v1::WatchJobEvent>* WatchJob(grpc::CallbackServerContext* context,
                                                         const v1::WatchJobRequest* request) override;
   grpc::ServerUnaryReactor* GetHistory(grpc::CallbackServerContext* context, const v1::GetHistoryRequest* request,

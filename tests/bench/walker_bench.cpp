@@ -23,8 +23,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "evo/command_line.hpp"
 #include "evo/champion.hpp"
+#include "evo/command_line.hpp"
 #include "evo/job_spec.hpp"
 #include "evo/spec_flags.hpp"
 #include "evo_client.hpp"
@@ -68,7 +68,9 @@ class WalkerWatch final : public evo::jobs::RunHooks {
     return evo::Status::ok();
   }
 
-  evo::Status checkpoint(const evo::es::Snapshot& snapshot, const std::string& champion_file, bool final) override {
+  evo::Status checkpoint(const evo::es::Snapshot&, bool) override { return evo::Status::ok(); }
+
+  evo::Status champion(std::int64_t as_of, const std::string& champion_file, bool final) override {
     if (!champion_file.empty()) champion_file_ = champion_file;
     if (champion_file_.empty() || (walker_ && !final)) return evo::Status::ok();
     // the evolution's clock stops while the report is simulated
@@ -79,16 +81,19 @@ class WalkerWatch final : public evo::jobs::RunHooks {
     if (!report) return report.status();
     check_seconds_ += seconds_since(t0);
     last_report_ = *report;
-    last_generation_ = snapshot.generation;
-    std::printf("check at generation %lld: champion of generation %lld, %.2f m, %s\n",
-                static_cast<long long>(snapshot.generation), static_cast<long long>(champion->generation),
-                report->walk.result.distance,
+    last_generation_ = as_of;
+    const std::string destinations =
+        report->goal_misses.empty()
+            ? ""
+            : fmt::format(", destinations reached {} of {}", report->goal_reached, report->goal_misses.size());
+    std::printf("check at generation %lld: champion of generation %lld, %.2f m%s, %s\n", static_cast<long long>(as_of),
+                static_cast<long long>(champion->generation), report->walk.result.distance, destinations.c_str(),
                 report->walks()     ? "WALKS"
                 : report->overfit() ? "passes from the initial pose only"
                                     : "does not walk");
     std::fflush(stdout);
     if (report->walks() && !walker_) {
-      walker_ = json{{"generation", snapshot.generation},
+      walker_ = json{{"generation", as_of},
                      {"bred_generation", champion->generation},
                      {"wall_seconds", seconds_since(start_) - check_seconds_},
                      {"evaluations", evaluations_},

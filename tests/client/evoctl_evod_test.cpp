@@ -117,6 +117,24 @@ TEST_F(EvoctlEvod, PauseResumeAndCancelChangeTheState) {
   EXPECT_EQ(watched.exit_code, client::kExitCancelled) << watched.output;
 }
 
+TEST_F(EvoctlEvod, ExtendRunsAFinishedJobFurther) {
+  const Outcome submitted = evoctl(evod_, "submit -q --task sphere --dimensions 8 --population 10 --generations 6");
+  ASSERT_EQ(submitted.exit_code, 0) << submitted.output;
+  const std::string id = trimmed(submitted.output);
+  ASSERT_EQ(evoctl(evod_, "watch " + id).exit_code, 0);
+  const Outcome bare = evoctl(evod_, "extend " + id);
+  EXPECT_EQ(bare.exit_code, client::kExitUsage) << bare.output;
+  EXPECT_NE(bare.output.find("--generations"), std::string::npos) << bare.output;
+  const Outcome reached = evoctl(evod_, "extend " + id + " --generations 6");
+  EXPECT_EQ(reached.exit_code, client::kExitFailedPrecondition) << reached.output;
+  const Outcome extended = evoctl(evod_, "extend " + id + " --generations 9");
+  ASSERT_EQ(extended.exit_code, 0) << extended.output;
+  EXPECT_NE(extended.output.find("continues from generation 6"), std::string::npos) << extended.output;
+  ASSERT_EQ(evoctl(evod_, "watch " + id).exit_code, 0);
+  const Outcome status = evoctl(evod_, "status --json " + id);
+  EXPECT_NE(status.output.find("\"generation\":\"9\""), std::string::npos) << status.output;
+}
+
 TEST_F(EvoctlEvod, ErrorsNameTheProblemAndExitWithTheirCode) {
   const Outcome bad = evoctl(evod_, "submit --preset sphere --population 1");
   EXPECT_EQ(bad.exit_code, client::kExitUsage) << bad.output;

@@ -57,6 +57,7 @@ void expect_same_run(Engine& cpu, Engine& gpu, int generations, const std::strin
     const std::string at = what + " generation " + std::to_string(a->generation);
     expect_same_stats(*a, *b, at);
     expect_same_snapshot(*cpu.snapshot(), *gpu.snapshot(), at);
+    evo::testing::expect_champion_is_snapshots(gpu, at);
     if (::testing::Test::HasFailure()) return;  // one generation's report is enough
   }
 }

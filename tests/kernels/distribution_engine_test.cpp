@@ -276,6 +276,7 @@ TEST(Distribution, TheChampionIsTheBestRowEverEvaluatedAndScoresItsFitness) {
       const std::string at = std::string(strategy) + " generation " + std::to_string(g);
       best = std::max({best, stats->max, stats->center_fitness});
       const Snapshot s = *e->snapshot();
+      evo::testing::expect_champion_is_snapshots(*e, at);
       EXPECT_EQ(stats->evaluations, (g + 1) * (m.lambda + 1)) << at;
       EXPECT_EQ(s.champion.fitness, best) << at;
       EXPECT_EQ(s.champion.slot, m.lambda + 1) << at;

@@ -138,6 +138,8 @@ TEST_F(CudaEngine, HundredGenerationsAreBitIdenticalToTheCpuReference) {
       const auto b = gpu->step();
       ASSERT_TRUE(a && b);
       evo::testing::expect_same_stats(*a, *b, std::string(c.name) + " generation " + std::to_string(g));
+      if (g % 10 == 0)
+        evo::testing::expect_champion_is_snapshots(*gpu, std::string(c.name) + " generation " + std::to_string(g));
     }
     expect_same_snapshot(*cpu->snapshot(), *gpu->snapshot(), std::string(c.name) + " after 100 generations");
   }

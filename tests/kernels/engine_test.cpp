@@ -58,6 +58,7 @@ TEST(Engine, StateInvariantsHoldAtAwkwardSizes) {
         const Snapshot s = *e->snapshot();
         const std::string at = "L " + std::to_string(length) + " mu " + std::to_string(mu) + " lambda " +
                                std::to_string(lambda) + " gen " + std::to_string(g);
+        evo::testing::expect_champion_is_snapshots(*e, at);
         // parents best first, and stats describe them
         EXPECT_TRUE(std::is_sorted(s.parent_fitness.rbegin(), s.parent_fitness.rend())) << at;
         EXPECT_EQ(stats->max, s.parent_fitness.front()) << at;

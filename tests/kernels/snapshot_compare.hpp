@@ -77,6 +77,16 @@ inline void expect_same_snapshot(const es::Snapshot& a, const es::Snapshot& b, c
 
 #undef EVO_EXPECT_SAME_BITS
 
+// Expects the engine's champion copy to be its snapshot's champion, bit for bit.
+inline void expect_champion_is_snapshots(es::Engine& e, const std::string& what) {
+  const auto copy = e.champion();
+  const auto s = e.snapshot();
+  ASSERT_TRUE(copy && s) << what;
+  EXPECT_EQ(std::memcmp(&copy->champion, &s->champion, sizeof s->champion), 0) << what << ": champion differs";
+  EXPECT_EQ(first_difference(copy->genes, s->champion_genes), -1) << what << ": champion genes differ";
+  EXPECT_EQ(copy->genes.size(), s->champion_genes.size()) << what;
+}
+
 // A compiled job, failing the test if the spec is invalid.
 inline JobModel compile_or_die(const v1::JobSpec& spec) {
   auto m = compile_job(spec);

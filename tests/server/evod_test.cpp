@@ -477,6 +477,90 @@ TEST_F(Evod, CudaJobKilledMidRunEndsAsTheCpuReference) {
   expect_champion_matches(evod, id, ref);
 }
 
+TEST_F(Evod, AFastJobKeepsAChampionEveryCheckpointEveryGenerations) {
+  // checkpoints only at generation 0 and at the end (the job takes far less than 1000 s), champions still
+  // every 5 generations at which the champion changed
+  EvodProcess evod(state(), {"--checkpoint-every", "5", "--checkpoint-seconds", "1000"});
+  ASSERT_TRUE(evod.start());
+  const v1::JobSpec spec = analytic_spec("sphere", 13, 17, 30, 5);
+  const v1::Job job = submit(evod, spec);
+  const v1::Job done = wait_for(evod, job.id(), [](const v1::Job& j) { return is_final(j); });
+  EXPECT_EQ(done.state(), v1::JOB_STATE_SUCCEEDED);
+  EXPECT_EQ(done.checkpoint_generation(), 30);  // the final state is kept, and the record says so
+  const Reference ref = reference_run(spec);
+  for (const std::int64_t g : {12, 27}) {
+    const Download d = download(evod, job.id(), g);
+    ASSERT_TRUE(d.status.ok()) << d.status.error_message();
+    // the latest multiple of 5 at or before g at which the champion changed
+    std::int64_t expected = 0;
+    for (std::int64_t k = 5; k <= g; k += 5) {
+      if (ref.stats[static_cast<std::size_t>(k)].best_ever_generation > expected) expected = k;
+    }
+    EXPECT_GT(expected, 0) << "sphere's champion should improve within the first generations";
+    EXPECT_EQ(d.header.as_of_generation(), expected) << "asked for generation " << g;
+    EXPECT_TRUE(same_bits(d.header.fitness(), ref.stats[static_cast<std::size_t>(expected)].best_ever));
+  }
+}
+
+TEST_F(Evod, ExtendedJobEndsAsIfItsBudgetHadBeenLargerFromTheStart) {
+  const v1::JobSpec spec = analytic_spec("sphere", 13, 17, 12, 5);
+  v1::JobSpec longer = spec;
+  longer.mutable_budget()->set_generations(25);
+  std::string id;
+  {
+    EvodProcess evod(state(), {"--checkpoint-every", "4", "--checkpoint-seconds", "0"});
+    ASSERT_TRUE(evod.start());
+    id = submit(evod, spec).id();
+    EXPECT_EQ(wait_for(evod, id, [](const v1::Job& j) { return is_final(j); }).state(), v1::JOB_STATE_SUCCEEDED);
+    EXPECT_EQ(evod.stop(SIGTERM), 0);
+  }
+  // the final state survives a restart
+  EvodProcess evod(state(), {"--checkpoint-every", "4", "--checkpoint-seconds", "0"});
+  ASSERT_TRUE(evod.start());
+  const auto extend = [&](const std::string& job_id, const v1::Budget& budget, v1::Job* answer) {
+    v1::ExtendJobRequest request;
+    request.set_id(job_id);
+    *request.mutable_budget() = budget;
+    return evod.stub().ExtendJob(context_for(10).get(), request, answer);
+  };
+  v1::Job answer;
+  v1::Budget budget;
+  grpc::Status s = extend(id, budget, &answer);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s.error_message().find("budget.generations"), std::string::npos) << s.error_message();
+  budget.set_generations(0);
+  s = extend(id, budget, &answer);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s.error_message().find("budget.generations = 0"), std::string::npos) << s.error_message();
+  budget.set_generations(12);
+  s = extend(id, budget, &answer);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_NE(s.error_message().find("already reached"), std::string::npos) << s.error_message();
+  EXPECT_EQ(extend("job-999999", budget, &answer).error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(get(evod, id).state(), v1::JOB_STATE_SUCCEEDED);  // the refusals changed nothing
+
+  budget.set_generations(25);
+  ASSERT_TRUE(extend(id, budget, &answer).ok());
+  EXPECT_EQ(answer.generations_budget(), 25);
+  EXPECT_EQ(answer.spec().budget().generations(), 25);
+  const Watched rest = watch(evod, id, 13);
+  ASSERT_TRUE(rest.status.ok()) << rest.status.error_message();
+  EXPECT_EQ(rest.records.back().state(), v1::JOB_STATE_SUCCEEDED);
+  EXPECT_EQ(rest.records.back().generation(), 25);
+  const Reference ref = reference_run(longer);
+  expect_history_matches(rest.reports, ref, 13);
+  expect_history_matches(history(evod, id), ref);
+  expect_champion_matches(evod, id, ref);
+
+  // only a job that its budget ended continues
+  const v1::Job running = submit(evod, long_spec());
+  wait_for(evod, running.id(), [](const v1::Job& j) { return j.state() == v1::JOB_STATE_RUNNING; });
+  budget.set_generations(1000);
+  s = extend(running.id(), budget, &answer);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_NE(s.error_message().find("SUCCEEDED"), std::string::npos) << s.error_message();
+}
+
 TEST_F(Evod, CancelStopsAJobForGoodAndKeepsItsChampion) {
   // options from a config file as well as from flags
   const std::string config = dir_.path() + "/evod.toml";
