@@ -19,6 +19,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${EVO_PRESET_FILE
 target_sources(evo_client PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/presets.cpp)
 
 add_subdirectory(dashboard)
+add_subdirectory(python)
 
 # evoctl: the command-line client of evod, and its dashboard. It links the simulation (evo_replay) on purpose,
 # for `evoctl replay` and the dashboard's replays only, and nothing of the server's jobs, store or rpc

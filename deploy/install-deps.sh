@@ -12,6 +12,7 @@ packages=(
   libcli11-dev                  # command lines
   nlohmann-json3-dev            # champion files
   libgrpc++-dev protobuf-compiler-grpc protobuf-compiler libprotobuf-dev  # the evo.v1 API
+  python3 python3-grpcio python3-protobuf  # the Python client (client/python), with Debian's python3
   libssl-dev                    # SHA-256 of downloaded champions
   libxxhash-dev                 # XXH3, the checkpoints' checksum
   libgtest-dev libgmock-dev     # unit tests

@@ -4,6 +4,8 @@ find_package(gRPC CONFIG REQUIRED)
 find_program(EVO_GRPC_CPP_PLUGIN grpc_cpp_plugin REQUIRED)
 
 set(evo_proto_src ${CMAKE_CURRENT_SOURCE_DIR}/evo/v1/evo.proto ${CMAKE_CURRENT_SOURCE_DIR}/evo/v1/field_rule.proto)
+# the Python client (client/python) generates its modules from the same files
+set(EVO_PROTO_SOURCES ${evo_proto_src} PARENT_SCOPE)
 set(evo_proto_out ${CMAKE_CURRENT_BINARY_DIR}/evo/v1)
 set(evo_proto_generated
   ${evo_proto_out}/evo.pb.cc ${evo_proto_out}/evo.pb.h

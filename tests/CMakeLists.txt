@@ -58,6 +58,11 @@ if(EVO_HAVE_DASHBOARD_PAGE)
     SKIP_RETURN_CODE 77 TIMEOUT 300
     ENVIRONMENT "EVOD=$<TARGET_FILE:evod>;EVOCTL=$<TARGET_FILE:evoctl>;EVO_WEB_DIR=${PROJECT_SOURCE_DIR}/client/dashboard/web;EVO_SCREENSHOTS=${CMAKE_CURRENT_BINARY_DIR}/dashboard-screenshots")
 endif()
+# the Python client (client/python) against a real evod; exit code 77 (no python3-grpcio) shows as skipped
+add_test(NAME PythonClient.SubmitsWatchesAndDownloadsFromARealEvod
+  COMMAND ${EVO_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/client/python/evo_client_test.py)
+set_tests_properties(PythonClient.SubmitsWatchesAndDownloadsFromARealEvod PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300
+  ENVIRONMENT "EVOD=$<TARGET_FILE:evod>;PYTHONPATH=${EVO_PYTHON_PACKAGE_ROOT};EVO_ROBOTS_DIR=${PROJECT_SOURCE_DIR}/server/robots;CMAKE_COMMAND=${CMAKE_COMMAND};EVO_BUILD_DIR=${PROJECT_BINARY_DIR};EVO_PYTHON_INSTALL_DIR=${EVO_PYTHON_INSTALL_DIR}")
 if(EVO_HAVE_CUDA)
   evo_add_test(kernels_cuda_test kernels/distribution_engine_cuda_test.cpp kernels/elman_cuda_test.cpp
     kernels/engine_cuda_test.cpp)
