@@ -62,7 +62,7 @@ endif()
 add_test(NAME PythonClient.SubmitsWatchesAndDownloadsFromARealEvod
   COMMAND ${EVO_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/client/python/evo_client_test.py)
 set_tests_properties(PythonClient.SubmitsWatchesAndDownloadsFromARealEvod PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300
-  ENVIRONMENT "EVOD=$<TARGET_FILE:evod>;PYTHONPATH=${EVO_PYTHON_PACKAGE_ROOT};EVO_ROBOTS_DIR=${PROJECT_SOURCE_DIR}/server/robots;CMAKE_COMMAND=${CMAKE_COMMAND};EVO_BUILD_DIR=${PROJECT_BINARY_DIR};EVO_PYTHON_INSTALL_DIR=${EVO_PYTHON_INSTALL_DIR}")
+  ENVIRONMENT "EVOD=$<TARGET_FILE:evod>;PYTHONPATH=${EVO_PYTHON_PACKAGE_ROOT};EVO_EXAMPLES_DIR=${PROJECT_SOURCE_DIR}/client/python/examples;EVO_ROBOTS_DIR=${PROJECT_SOURCE_DIR}/server/robots;CMAKE_COMMAND=${CMAKE_COMMAND};EVO_BUILD_DIR=${PROJECT_BINARY_DIR};EVO_PYTHON_INSTALL_DIR=${EVO_PYTHON_INSTALL_DIR}")
 if(EVO_HAVE_CUDA)
   evo_add_test(kernels_cuda_test kernels/distribution_engine_cuda_test.cpp kernels/elman_cuda_test.cpp
     kernels/engine_cuda_test.cpp)

@@ -1,7 +1,7 @@
 """The Python client (client/python/evo_client) against a real evod on a loopback port.
 
-    EVOD=build/bin/evod PYTHONPATH=build/client/python EVO_ROBOTS_DIR=server/robots \
-      /usr/bin/python3 tests/client/python/evo_client_test.py
+    EVOD=build/bin/evod PYTHONPATH=build/client/python EVO_EXAMPLES_DIR=client/python/examples \
+      EVO_ROBOTS_DIR=server/robots /usr/bin/python3 tests/client/python/evo_client_test.py
 
 Exit code 0: every check passed; 1: one failed; 77: python3-grpcio is not installed (a skip).
 """
@@ -234,6 +234,27 @@ class EvoClientTest(unittest.TestCase):
         frame = self.evo.history_frame(job.id)
         self.assertEqual(list(frame.index), [0, 1, 2, 3])
         self.assertEqual(list(frame["best_ever"]), [row["best_ever"] for row in self.evo.history(job.id)])
+
+    def test_the_example_follows_a_job_to_its_end(self):
+        example = pathlib.Path(os.environ["EVO_EXAMPLES_DIR"], "follow_job.py")
+        run = subprocess.run([sys.executable, str(example), "--server", self.evod.address, "--generations", "4",
+                              "--no-plot"], capture_output=True, text=True, timeout=120)
+        self.assertEqual(run.returncode, 0, run.stderr)
+        job_id = run.stdout.split()[1]
+        self.assertIn(f"{job_id} succeeded", run.stdout)
+        rows = self.evo.history(job_id)
+        self.assertEqual(len(rows), 5)
+        # the table ends with the last generation's best fitness as the client has it
+        self.assertIn(f"{rows[-1]['best_ever']:.6g}", run.stdout.splitlines()[-1])
+
+    @unittest.skipUnless(importlib.util.find_spec("matplotlib"), "matplotlib is not installed")
+    def test_the_example_plots_with_matplotlib(self):
+        example = pathlib.Path(os.environ["EVO_EXAMPLES_DIR"], "follow_job.py")
+        plot = self.path("history.png")
+        run = subprocess.run([sys.executable, str(example), "--server", self.evod.address, "--generations", "2",
+                              "--plot", plot], capture_output=True, text=True, timeout=120)
+        self.assertEqual(run.returncode, 0, run.stderr)
+        self.assertEqual(pathlib.Path(plot).read_bytes()[:8], b"\x89PNG\r\n\x1a\n")
 
 
 class InstallTest(unittest.TestCase):
