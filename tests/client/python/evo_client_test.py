@@ -277,24 +277,28 @@ class InstallTest(unittest.TestCase):
 
 class WatchReconnectionTest(unittest.TestCase):
     def test_a_watch_goes_on_across_a_restart_of_evod_without_gaps_or_repeats(self):
-        with tempfile.TemporaryDirectory(prefix="evo-python-client-") as d:
-            state = os.path.join(d, "state")
-            address = f"127.0.0.1:{free_port()}"
-            evod = Evod(state, address).start()
-            with evo_client.connect(address) as evo:
-                job = evo.submit({"task": "rastrigin", "dimensions": 20000, "backend": "cpu", "threads": 1,
-                                  "es": {"population": 31}, "budget": {"generations": 40}})
-                generations = []
-                for report in evo.watch(job.id):
-                    generations.append(report.generation)
-                    if len(generations) == 3:
-                        self.assertEqual(evod.stop(), 0)  # SIGTERM: the job checkpoints first
-                        evod = Evod(state, address).start()
-                try:
-                    self.assertEqual(generations, list(range(41)))
-                    self.assertEqual(evo.get(job.id).state, evo_pb2.JOB_STATE_SUCCEEDED)
-                finally:
-                    evod.stop()
+        directory = tempfile.TemporaryDirectory(prefix="evo-python-client-")
+        self.addCleanup(directory.cleanup)  # after the evods have stopped: cleanups run last first
+        state = os.path.join(directory.name, "state")
+        address = f"127.0.0.1:{free_port()}"
+        evod = self.start_evod(state, address)
+        with evo_client.connect(address) as evo:
+            job = evo.submit({"task": "rastrigin", "dimensions": 20000, "backend": "cpu", "threads": 1,
+                              "es": {"population": 31}, "budget": {"generations": 40}})
+            generations = []
+            for report in evo.watch(job.id):
+                generations.append(report.generation)
+                if len(generations) == 3:
+                    self.assertEqual(evod.stop(), 0)  # SIGTERM: the job checkpoints first
+                    evod = self.start_evod(state, address)
+            self.assertEqual(generations, list(range(41)))
+            self.assertEqual(evo.get(job.id).state, evo_pb2.JOB_STATE_SUCCEEDED)
+
+    def start_evod(self, state, address):
+        """An evod that the test stops when it ends, whether it passed or not."""
+        evod = Evod(state, address).start()
+        self.addCleanup(evod.stop)
+        return evod
 
 
 class FakeEvod(evo_pb2_grpc.EvoServicer):
