@@ -42,26 +42,6 @@ Expected<T> named(const char* field, const std::string& name, const std::pair<co
   return internal_error(fmt::format("{} = \"{}\" passed its rule but this build does not know it", field, name));
 }
 
-Status check_labels(const v1::JobSpec& spec) {
-  if (spec.labels_size() > kMaxLabels) {
-    return invalid_argument(fmt::format("labels has {} entries: must be at most {}", spec.labels_size(), kMaxLabels));
-  }
-  for (const auto& [key, value] : spec.labels()) {
-    const bool key_ok = !key.empty() && key.size() <= kMaxLabelKeyBytes &&
-                        key.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789._-/") == std::string::npos;
-    if (!key_ok) {
-      const std::string shown = key.size() <= kMaxLabelKeyBytes ? key : key.substr(0, kMaxLabelKeyBytes) + "...";
-      return invalid_argument(fmt::format("labels key \"{}\" is not valid: must be 1-{} bytes of a-z 0-9 . _ - /",
-                                          shown, kMaxLabelKeyBytes));
-    }
-    if (value.size() > kMaxLabelValueBytes) {
-      return invalid_argument(
-          fmt::format("labels[\"{}\"] has {} bytes: must be at most {}", key, value.size(), kMaxLabelValueBytes));
-    }
-  }
-  return Status::ok();
-}
-
 // Loads the robot, sizes the controller to it and takes the episode and physics settings.
 Status compile_walk(const v1::WalkSpec& w, const v1::PhysicsSpec& physics, bool goal, JobModel& m) {
   if (!w.has_robot_file() && !builtin_robot_text(w.robot())) {
@@ -219,6 +199,29 @@ std::vector<Destination> draw_destinations(const v1::GoalSpec& g, std::uint64_t 
   return out;
 }
 
+Status check_label_key(const std::string& key) {
+  const bool key_ok = !key.empty() && key.size() <= kMaxLabelKeyBytes &&
+                      key.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789._-/") == std::string::npos;
+  if (key_ok) return Status::ok();
+  const std::string shown = key.size() <= kMaxLabelKeyBytes ? key : key.substr(0, kMaxLabelKeyBytes) + "...";
+  return invalid_argument(
+      fmt::format("labels key \"{}\" is not valid: must be 1-{} bytes of a-z 0-9 . _ - /", shown, kMaxLabelKeyBytes));
+}
+
+Status check_labels(const google::protobuf::Map<std::string, std::string>& labels) {
+  if (labels.size() > static_cast<std::size_t>(kMaxLabels)) {
+    return invalid_argument(fmt::format("labels has {} entries: must be at most {}", labels.size(), kMaxLabels));
+  }
+  for (const auto& [key, value] : labels) {
+    EVO_RETURN_IF_ERROR(check_label_key(key));
+    if (value.size() > kMaxLabelValueBytes) {
+      return invalid_argument(
+          fmt::format("labels[\"{}\"] has {} bytes: must be at most {}", key, value.size(), kMaxLabelValueBytes));
+    }
+  }
+  return Status::ok();
+}
+
 Expected<JobModel> compile_job(const v1::JobSpec& submitted) {
   JobModel m{};
   v1::JobSpec spec = submitted;
@@ -228,7 +231,7 @@ Expected<JobModel> compile_job(const v1::JobSpec& submitted) {
   fill_spec_defaults(spec, unused_parts(task, strategy));
   EVO_RETURN_IF_ERROR(check_spec_fields(spec));
   EVO_RETURN_IF_ERROR(check_strategy_parts(spec));
-  EVO_RETURN_IF_ERROR(check_labels(spec));
+  EVO_RETURN_IF_ERROR(check_labels(spec.labels()));
 
   if (task == "walk" || task == "goal") {
     EVO_RETURN_IF_ERROR(compile_walk(spec.walk(), spec.physics(), task == "goal", m));

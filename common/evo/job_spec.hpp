@@ -81,6 +81,13 @@ inline constexpr int kMaxLabels = 32;
 inline constexpr std::size_t kMaxLabelKeyBytes = 63;
 inline constexpr std::size_t kMaxLabelValueBytes = 256;
 
+// A label key's rule: 1 to kMaxLabelKeyBytes bytes of a-z 0-9 . _ - /; the error names the key.
+Status check_label_key(const std::string& key);
+
+// A job's labels against their limits (at most kMaxLabels, each key by check_label_key, values at most
+// kMaxLabelValueBytes), at submission and when they are edited.
+Status check_labels(const google::protobuf::Map<std::string, std::string>& labels);
+
 // Rows of the genome matrix are padded to this many floats (128 bytes); see population.hpp.
 inline constexpr int kRowAlignFloats = 32;
 

@@ -32,6 +32,7 @@ struct JobEntry {
   JobModel model;                            // compiled from job.spec, backend resolved for this server
   std::uint64_t version = 1;                 // bumped at every change of the record that watchers see
   std::vector<std::function<void()>> wakes;  // watchers waiting for the next change
+  bool deleted = false;                      // the job is gone (JobManager::remove): watchers end
   StopRequest stop = StopRequest::kNone;     // asked of the running run
   bool running = false;                      // a run thread owns the job
   std::uint64_t device_bytes = 0;            // device memory reserved by its run (CUDA backend)
@@ -46,6 +47,9 @@ inline void record_progress(const v1::GenerationReport& report, v1::Job& job) {
   job.set_best_generation(report.best_ever_generation());
   job.set_running_seconds(report.elapsed_seconds());
 }
+
+// The robot's name in a record (Job.robot): empty for the analytic tasks.
+inline std::string robot_name(const JobModel& model) { return is_robot_task(model.kind) ? model.robot->name : ""; }
 
 // The same fields before generation 0 is done.
 inline void clear_progress(v1::Job& job) {

@@ -1,6 +1,6 @@
 // The job manager: construction, submission, the requests that change a job's state (cancel,
-// pause, resume) and shutdown. Its other parts are in job_recovery, job_admission, job_run,
-// job_watch and job_queries.cpp.
+// pause, resume), delete it, archive it or edit its labels, and shutdown. Its other parts are in
+// job_recovery, job_admission, job_run, job_watch and job_queries.cpp.
 #include "jobs/job_manager.hpp"
 
 #include <spdlog/spdlog.h>
@@ -79,6 +79,7 @@ Expected<v1::Job> JobManager::submit(const v1::JobSpec& wire) {
   job.set_genome_length(model->length);
   job.set_state_bytes(bytes);
   job.set_checkpoint_generation(-1);
+  job.set_robot(robot_name(*model));
   *job.mutable_created_at() = TimeUtil::GetCurrentTime();
   entry->model = std::move(*model);
   EVO_RETURN_IF_ERROR(store_->create(job));
@@ -156,6 +157,76 @@ Expected<v1::Job> JobManager::resume(const std::string& id) {
   EVO_RETURN_IF_ERROR(save(e));
   changed(e);
   schedule();
+  return e.job;
+}
+
+Expected<v1::Job> JobManager::remove(const std::string& id) {
+  v1::Job last;
+  {
+    const WakeWatchers wake(*this);
+    std::lock_guard lock(mu_);
+    auto found = find(id);
+    if (!found) return found.status();
+    Entry& e = **found;
+    if (!is_final(e.job.state())) {
+      return failed_precondition(id + " is " + state_name(e.job.state()) +
+                                 ": only a finished job is deleted; cancel it first");
+    }
+    EVO_RETURN_IF_ERROR(store_->trash(id));
+    {
+      std::lock_guard published(e.watch_mu);
+      e.deleted = true;
+    }
+    take_wakes(e);
+    last = e.job;
+    jobs_.erase(id);
+    spdlog::info("{}: deleted", id);
+  }
+  // the job is gone already; its files are freed outside the lock (or by the next evod's start)
+  if (Status s = store_->remove_trashed(id); !s.is_ok()) spdlog::warn("{}: {}", id, s.message());
+  return last;
+}
+
+Expected<v1::Job> JobManager::archive(const std::string& id, bool archived) {
+  const WakeWatchers wake(*this);
+  std::lock_guard lock(mu_);
+  auto found = find(id);
+  if (!found) return found.status();
+  Entry& e = **found;
+  if (e.job.archived() == archived) return e.job;
+  if (archived && !is_final(e.job.state())) {
+    return failed_precondition(id + " is " + state_name(e.job.state()) + ": only a finished job is archived");
+  }
+  v1::Job updated = e.job;
+  updated.set_archived(archived);
+  EVO_RETURN_IF_ERROR(store_->save_job(updated));
+  e.job = std::move(updated);
+  spdlog::info("{}: {}", id, archived ? "archived" : "taken out of the archive");
+  changed(e);
+  return e.job;
+}
+
+Expected<v1::Job> JobManager::update_labels(const v1::UpdateJobLabelsRequest& request) {
+  for (const std::string& key : request.remove()) {
+    EVO_RETURN_IF_ERROR(check_label_key(key));
+    if (request.set().contains(key)) {
+      return invalid_argument("labels key \"" + key + "\" is both set and removed: give it one or the other");
+    }
+  }
+  const WakeWatchers wake(*this);
+  std::lock_guard lock(mu_);
+  auto found = find(request.id());
+  if (!found) return found.status();
+  Entry& e = **found;
+  v1::Job updated = e.job;
+  auto& labels = *updated.mutable_spec()->mutable_labels();
+  for (const std::string& key : request.remove()) labels.erase(key);
+  for (const auto& [key, value] : request.set()) labels[key] = value;
+  EVO_RETURN_IF_ERROR(check_labels(labels));
+  EVO_RETURN_IF_ERROR(store_->save_job(updated));
+  e.job = std::move(updated);
+  *e.model.spec.mutable_labels() = e.job.spec().labels();  // a later run's champions carry them
+  changed(e);
   return e.job;
 }
 

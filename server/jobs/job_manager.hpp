@@ -50,8 +50,11 @@ class JobWatch {
   // The next event if one is ready. Otherwise nothing, and `wake` will be called once, from
   // another thread, when one may be (it may call next() again).
   std::optional<v1::WatchJobEvent> next(std::function<void()> wake);
-  // Whether the final-state record has been returned: the stream is complete.
+  // Whether the stream is complete: the final-state record has been returned, or the job was
+  // deleted (end_status() says so).
   bool finished() const { return finished_; }
+  // How the stream ends once finished(): OK, or NOT_FOUND when the job was deleted.
+  const Status& end_status() const { return end_status_; }
 
  private:
   friend class JobManager;
@@ -63,6 +66,7 @@ class JobWatch {
   std::uint64_t version_seen_ = 0;
   bool sent_record_ = false;
   bool finished_ = false;
+  Status end_status_;
 };
 
 class JobManager {
@@ -82,6 +86,13 @@ class JobManager {
   Expected<v1::Job> cancel(const std::string& id);
   Expected<v1::Job> pause(const std::string& id);
   Expected<v1::Job> resume(const std::string& id);
+  // Deletes a finished job with its files (JobStore::trash) and returns its last record; its
+  // watchers' streams end with NOT_FOUND.
+  Expected<v1::Job> remove(const std::string& id);
+  // Archives a finished job or takes it out of the archive; durable in its record.
+  Expected<v1::Job> archive(const std::string& id, bool archived);
+  // Sets and removes labels of a job in any state, checked as at submission; durable in its record.
+  Expected<v1::Job> update_labels(const v1::UpdateJobLabelsRequest& request);
   Expected<v1::GetHistoryResponse> history(const v1::GetHistoryRequest& request) const;
   Expected<ChampionFile> champion(const std::string& id, std::optional<std::int64_t> generation) const;
   Expected<std::unique_ptr<JobWatch>> watch(const std::string& id, std::int64_t from_generation);

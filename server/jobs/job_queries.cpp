@@ -37,6 +37,9 @@ Expected<v1::ListJobsResponse> JobManager::list(const v1::ListJobsRequest& reque
   v1::ListJobsResponse response;
   for (auto it = jobs_.upper_bound(request.page_token()); it != jobs_.end(); ++it) {
     const v1::Job& job = it->second->job;
+    const bool archival_matches = request.archived() == v1::ListJobsRequest::ARCHIVED_INCLUDED ||
+                                  job.archived() == (request.archived() == v1::ListJobsRequest::ARCHIVED_ONLY);
+    if (!archival_matches) continue;
     if (!request.states().empty() &&
         std::find(request.states().begin(), request.states().end(), job.state()) == request.states().end()) {
       continue;
@@ -91,7 +94,11 @@ Expected<ChampionFile> JobManager::champion(const std::string& id, std::optional
     if (!found) return found.status();
   }
   auto stored = store_->load_champion(id, generation);
-  if (!stored) return stored.status();
+  if (!stored) {
+    std::lock_guard lock(mu_);
+    auto found = find(id);  // deleted meanwhile: say so, not that it has no champion
+    return found ? stored.status() : found.status();
+  }
   auto record = parse_champion(stored->second, id + " champion");
   if (!record) return record.status();
   ChampionFile file;

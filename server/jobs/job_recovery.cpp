@@ -49,6 +49,7 @@ Expected<std::unique_ptr<JobManager>> JobManager::open(const ManagerConfig& conf
         *job.mutable_finished_at() = TimeUtil::GetCurrentTime();
       } else {
         entry->model = std::move(*model);
+        job.set_robot(robot_name(entry->model));
         const std::int64_t resume_at = stored.checkpoint_generation;
         // the record goes back to the checkpoint; the generations after it are recomputed
         const v1::GenerationReport* last = entry->history.empty() ? nullptr : &entry->history.back();

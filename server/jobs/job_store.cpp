@@ -25,6 +25,7 @@ constexpr char kJobFile[] = "/job.pb";
 constexpr char kHistoryFile[] = "/history.pb";
 constexpr char kCheckpointFile[] = "/checkpoint.bin";
 constexpr char kChampionsDir[] = "/champions";
+constexpr char kLastIdFile[] = "/last-id";
 
 Status io_error(const std::string& what, const std::string& path) {
   return unavailable(what + " " + path + ": " + std::strerror(errno));
@@ -89,8 +90,10 @@ std::string job_id(std::int64_t n) { return fmt::format("job-{:06}", n); }
 
 Expected<std::unique_ptr<JobStore>> JobStore::open(const std::string& dir) {
   std::error_code ec;
-  fs::create_directories(dir + "/jobs", ec);
-  if (ec) return unavailable("cannot create the state directory " + dir + "/jobs: " + ec.message());
+  for (const char* sub : {"/jobs", "/trash"}) {
+    fs::create_directories(dir + sub, ec);
+    if (ec) return unavailable("cannot create the state directory " + dir + sub + ": " + ec.message());
+  }
   if (::access((dir + "/jobs").c_str(), W_OK) != 0) return io_error("cannot write the state directory", dir);
   return std::unique_ptr<JobStore>(new JobStore(dir));
 }
@@ -98,6 +101,16 @@ Expected<std::unique_ptr<JobStore>> JobStore::open(const std::string& dir) {
 std::string JobStore::next_id() { return job_id(++last_id_); }
 
 Expected<std::vector<StoredJob>> JobStore::recover() {
+  // a deletion that a crash interrupted: the job had left jobs/ already, its files go now
+  std::vector<std::string> trashed;
+  std::error_code trash_ec;
+  for (const auto& entry : fs::directory_iterator(trash_dir(), trash_ec)) {
+    trashed.push_back(entry.path().filename().string());
+  }
+  for (const auto& name : trashed) {
+    if (Status s = remove_trashed(name); !s.is_ok()) spdlog::warn("{}", s.message());
+  }
+  if (auto last = read_file(dir_ + kLastIdFile)) last_id_ = std::atoll(last->c_str());
   std::vector<std::string> ids;
   std::error_code ec;
   for (const auto& entry : fs::directory_iterator(dir_ + "/jobs", ec)) {
@@ -219,6 +232,24 @@ Status JobStore::drop_checkpoint(const std::string& id) {
   std::error_code ec;
   fs::remove(job_dir(id) + kCheckpointFile, ec);
   return ec ? unavailable("cannot remove " + job_dir(id) + kCheckpointFile + ": " + ec.message()) : Status::ok();
+}
+
+Status JobStore::trash(const std::string& id) {
+  // the newest job's number must survive its directory, so that no later job takes its id
+  EVO_RETURN_IF_ERROR(write_file_atomically(dir_ + kLastIdFile, std::to_string(last_id_)));
+  const std::string to = trash_dir() + "/" + id;
+  std::error_code ec;
+  fs::remove_all(to, ec);  // nothing is there unless an earlier removal of this id failed
+  if (::rename(job_dir(id).c_str(), to.c_str()) != 0) return io_error("cannot move " + job_dir(id) + " to", to);
+  // moved: the job is gone for this evod; should the rename not reach the disk, a power loss brings it back whole
+  if (Status s = sync_file(dir_ + "/jobs"); !s.is_ok()) spdlog::warn("{}: {}", id, s.message());
+  return Status::ok();
+}
+
+Status JobStore::remove_trashed(const std::string& id) {
+  std::error_code ec;
+  fs::remove_all(trash_dir() + "/" + id, ec);
+  return ec ? unavailable("cannot remove " + trash_dir() + "/" + id + ": " + ec.message()) : Status::ok();
 }
 
 Status JobStore::save_champion(const std::string& id, std::int64_t as_of, const std::string& bytes) {

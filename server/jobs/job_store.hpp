@@ -6,6 +6,8 @@
 //                    before each checkpoint, so reports up to the checkpoint are durable
 //     checkpoint.bin the engine state at the last checkpoint (kernels/es/checkpoint.hpp), atomic
 //     champions/G.json  the champion file as of generation G (at checkpoints and at the end)
+//   STATE_DIR/trash/     deleted jobs' directories, each moved here in one rename, then removed
+//   STATE_DIR/last-id    the highest job number handed out, once a deletion could hide it
 //
 // Recovery trusts the checkpoint: history beyond it and champions after it are dropped, and the
 // job recomputes those generations, which determinism makes identical.
@@ -37,10 +39,11 @@ class JobStore {
   static Expected<std::unique_ptr<JobStore>> open(const std::string& dir);
 
   // Every job in the directory, oldest first, cut back to its last checkpoint (see above).
-  // A job whose files are unreadable is returned FAILED with the reason, never dropped.
+  // A job whose files are unreadable is returned FAILED with the reason, never dropped. What a
+  // deletion left in the trash is removed first.
   Expected<std::vector<StoredJob>> recover();
 
-  // A fresh id, one more than any the directory has held.
+  // A fresh id, one more than any the directory has held, deleted jobs included.
   std::string next_id();
 
   // Creates the job's directory and writes its first record.
@@ -57,6 +60,11 @@ class JobStore {
   Status sync_history(const std::string& id);
   // Removes the checkpoint of a job whose final record has been saved.
   Status drop_checkpoint(const std::string& id);
+  // Deletes a job in one step that a crash cannot tear: its directory is renamed into the trash
+  // (and the rename fsynced), after which recover() no longer finds it; an error means that the
+  // job is still whole where it was. remove_trashed() then frees its files.
+  Status trash(const std::string& id);
+  Status remove_trashed(const std::string& id);
   // Writes the champion file as of generation `as_of`.
   Status save_champion(const std::string& id, std::int64_t as_of, const std::string& bytes);
   // The latest champion file at or before `as_of` (unset: the latest), and its generation.
@@ -66,6 +74,7 @@ class JobStore {
  private:
   explicit JobStore(std::string dir) : dir_(std::move(dir)) {}
   std::string job_dir(const std::string& id) const { return dir_ + "/jobs/" + id; }
+  std::string trash_dir() const { return dir_ + "/trash"; }
   Expected<StoredJob> recover_one(const std::string& id);
 
   std::string dir_;

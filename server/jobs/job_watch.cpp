@@ -8,6 +8,11 @@ namespace evo::jobs {
 std::optional<v1::WatchJobEvent> JobWatch::next(std::function<void()> wake) {
   JobEntry& e = *entry_;
   std::lock_guard lock(e.watch_mu);
+  if (e.deleted) {
+    finished_ = true;
+    end_status_ = Status(StatusCode::kNotFound, e.published.id() + " was deleted");
+    return std::nullopt;
+  }
   v1::WatchJobEvent event;
   if (!sent_record_) {
     sent_record_ = true;

@@ -92,7 +92,7 @@ class WatchReactor final : public grpc::ServerWriteReactor<v1::WatchJobEvent> {
       writing_ = true;
       StartWrite(&event_);
     } else if (watch_->finished()) {
-      end(grpc::Status::OK);
+      end(to_grpc(watch_->end_status()));
     }
   }
 
@@ -140,6 +140,21 @@ grpc::ServerUnaryReactor* EvoService::PauseJob(grpc::CallbackServerContext* cont
 grpc::ServerUnaryReactor* EvoService::ResumeJob(grpc::CallbackServerContext* context, const v1::JobRequest* request,
                                                 v1::Job* response) {
   return reply(context, manager_.resume(request->id()), response);
+}
+
+grpc::ServerUnaryReactor* EvoService::DeleteJob(grpc::CallbackServerContext* context, const v1::JobRequest* request,
+                                                v1::Job* response) {
+  return reply(context, manager_.remove(request->id()), response);
+}
+
+grpc::ServerUnaryReactor* EvoService::ArchiveJob(grpc::CallbackServerContext* context,
+                                                 const v1::ArchiveJobRequest* request, v1::Job* response) {
+  return reply(context, manager_.archive(request->id(), request->archived()), response);
+}
+
+grpc::ServerUnaryReactor* EvoService::UpdateJobLabels(grpc::CallbackServerContext* context,
+                                                      const v1::UpdateJobLabelsRequest* request, v1::Job* response) {
+  return reply(context, manager_.update_labels(*request), response);
 }
 
 grpc::ServerWriteReactor<v1::WatchJobEvent>* EvoService::WatchJob(grpc::CallbackServerContext*,

@@ -28,6 +28,12 @@ class EvoService final : public v1::Evo::CallbackService {
                                      v1::Job* response) override;
   grpc::ServerUnaryReactor* ResumeJob(grpc::CallbackServerContext* context, const v1::JobRequest* request,
                                       v1::Job* response) override;
+  grpc::ServerUnaryReactor* DeleteJob(grpc::CallbackServerContext* context, const v1::JobRequest* request,
+                                      v1::Job* response) override;
+  grpc::ServerUnaryReactor* ArchiveJob(grpc::CallbackServerContext* context, const v1::ArchiveJobRequest* request,
+                                       v1::Job* response) override;
+  grpc::ServerUnaryReactor* UpdateJobLabels(grpc::CallbackServerContext* context,
+                                            const v1::UpdateJobLabelsRequest* request, v1::Job* response) override;
   grpc::ServerWriteReactor<v1::WatchJobEvent>* WatchJob(grpc::CallbackServerContext* context,
                                                         const v1::WatchJobRequest* request) override;
   grpc::ServerUnaryReactor* GetHistory(grpc::CallbackServerContext* context, const v1::GetHistoryRequest* request,

@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <mutex>
 #include <thread>
 
@@ -23,6 +24,7 @@
 #include "evo/sha256.hpp"
 #include "evod_process.hpp"
 #include "gpu/device_info.hpp"
+#include "jobs/job_manager.hpp"
 #include "sim/replay.hpp"
 
 namespace evo {
@@ -532,6 +534,236 @@ TEST_F(Evod, CancelStopsAJobForGoodAndKeepsItsChampion) {
   ASSERT_EQ(page.jobs_size(), 1);
   EXPECT_EQ(page.jobs(0).id(), third.id());
   EXPECT_TRUE(page.next_page_token().empty());
+}
+
+v1::ListJobsResponse list(EvodProcess& evod, v1::ListJobsRequest::Archived archived) {
+  v1::ListJobsRequest request;
+  request.set_archived(archived);
+  v1::ListJobsResponse response;
+  const grpc::Status s = evod.stub().ListJobs(context_for(10).get(), request, &response);
+  EXPECT_TRUE(s.ok()) << s.error_message();
+  return response;
+}
+
+std::vector<std::string> ids_of(const v1::ListJobsResponse& response) {
+  std::vector<std::string> ids;
+  for (const auto& job : response.jobs()) ids.push_back(job.id());
+  return ids;
+}
+
+grpc::Status delete_job(EvodProcess& evod, const std::string& id, v1::Job* last) {
+  v1::JobRequest request;
+  request.set_id(id);
+  return evod.stub().DeleteJob(context_for(10).get(), request, last);
+}
+
+std::vector<std::string> entries(const std::string& dir) {
+  std::vector<std::string> names;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) names.push_back(e.path().filename().string());
+  return names;
+}
+
+TEST_F(Evod, DeleteRefusesALiveJobAndLeavesNothingOfAFinishedOneAcrossARestart) {
+  {
+    EvodProcess evod(state(), {"--worker-threads", "1"});
+    ASSERT_TRUE(evod.start());
+    const v1::Job running = submit(evod, long_spec());
+    const v1::Job done = submit(evod, analytic_spec("sphere", 5, 4, 3, 1));
+    wait_for(evod, running.id(), [](const v1::Job& j) { return j.state() == v1::JOB_STATE_RUNNING; });
+    wait_for(evod, done.id(), [](const v1::Job& j) { return is_final(j); });
+    ASSERT_TRUE(download(evod, done.id()).status.ok());
+
+    // live: refused, and the job runs on untouched
+    v1::Job last;
+    const grpc::Status refused = delete_job(evod, running.id(), &last);
+    EXPECT_EQ(refused.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+    EXPECT_NE(refused.error_message().find("cancel it first"), std::string::npos) << refused.error_message();
+    EXPECT_EQ(get(evod, running.id()).state(), v1::JOB_STATE_RUNNING);
+
+    // finished: gone with its files, and every call that names it says NOT_FOUND
+    const grpc::Status deleted = delete_job(evod, done.id(), &last);
+    ASSERT_TRUE(deleted.ok()) << deleted.error_message();
+    EXPECT_EQ(last.id(), done.id());
+    EXPECT_EQ(last.state(), v1::JOB_STATE_SUCCEEDED);
+    EXPECT_FALSE(std::filesystem::exists(state() + "/jobs/" + done.id()));
+    EXPECT_TRUE(entries(state() + "/trash").empty());
+    v1::JobRequest request;
+    request.set_id(done.id());
+    v1::Job job;
+    EXPECT_EQ(evod.stub().GetJob(context_for(10).get(), request, &job).error_code(), grpc::StatusCode::NOT_FOUND);
+    EXPECT_EQ(delete_job(evod, done.id(), &last).error_code(), grpc::StatusCode::NOT_FOUND);
+    v1::GetHistoryRequest history_request;
+    history_request.set_id(done.id());
+    v1::GetHistoryResponse history_response;
+    EXPECT_EQ(evod.stub().GetHistory(context_for(10).get(), history_request, &history_response).error_code(),
+              grpc::StatusCode::NOT_FOUND);
+    EXPECT_EQ(download(evod, done.id()).status.error_code(), grpc::StatusCode::NOT_FOUND);
+    EXPECT_EQ(watch(evod, done.id(), 0).status.error_code(), grpc::StatusCode::NOT_FOUND);
+    EXPECT_EQ(ids_of(list(evod, v1::ListJobsRequest::ARCHIVED_INCLUDED)), std::vector<std::string>{running.id()});
+
+    v1::Job cancelled;
+    request.set_id(running.id());
+    ASSERT_TRUE(evod.stub().CancelJob(context_for(10).get(), request, &cancelled).ok());
+    wait_for(evod, running.id(), [](const v1::Job& j) { return is_final(j); });
+    EXPECT_EQ(evod.stop(SIGTERM), 0);
+  }
+  EvodProcess evod(state(), {"--worker-threads", "1"});
+  ASSERT_TRUE(evod.start());
+  EXPECT_EQ(ids_of(list(evod, v1::ListJobsRequest::ARCHIVED_INCLUDED)), std::vector<std::string>{"job-000001"});
+  // the deleted job was the newest: its id is still never given again
+  EXPECT_EQ(submit(evod, analytic_spec("sphere", 5, 4, 3, 1)).id(), "job-000003");
+}
+
+TEST_F(Evod, ADeletionThatACrashInterruptedIsFinishedAtStartAndTheJobStaysGone) {
+  std::string id;
+  {
+    EvodProcess evod(state(), {});
+    ASSERT_TRUE(evod.start());
+    id = submit(evod, analytic_spec("sphere", 5, 4, 3, 1)).id();
+    wait_for(evod, id, [](const v1::Job& j) { return is_final(j); });
+    evod.kill_now();
+  }
+  // a crash right after the rename: the job's directory is in the trash, part of it removed
+  std::filesystem::rename(state() + "/jobs/" + id, state() + "/trash/" + id);
+  std::filesystem::remove(state() + "/trash/" + id + "/history.pb");
+  EvodProcess evod(state(), {});
+  ASSERT_TRUE(evod.start());
+  v1::JobRequest request;
+  request.set_id(id);
+  v1::Job job;
+  EXPECT_EQ(evod.stub().GetJob(context_for(10).get(), request, &job).error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_TRUE(list(evod, v1::ListJobsRequest::ARCHIVED_INCLUDED).jobs().empty());
+  EXPECT_TRUE(entries(state() + "/trash").empty());
+}
+
+TEST_F(Evod, AnOpenWatchOfADeletedJobEndsWithNotFound) {
+  jobs::ManagerConfig config;
+  config.state_dir = state();
+  auto manager = jobs::JobManager::open(config);
+  ASSERT_TRUE(manager) << manager.status().message();
+  auto submitted = (*manager)->submit(analytic_spec("sphere", 5, 4, 50, 1));
+  ASSERT_TRUE(submitted) << submitted.status().message();
+  const std::string id = submitted->id();
+  for (int i = 0; i < 5000 && !is_final(*(*manager)->get(id)); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  ASSERT_TRUE(is_final(*(*manager)->get(id)));
+  auto watch = (*manager)->watch(id, 0);
+  ASSERT_TRUE(watch) << watch.status().message();
+  ASSERT_TRUE((*watch)->next([] {}));  // the record; the 51 reports and the final record are still to come
+  ASSERT_TRUE((*manager)->remove(id));
+  EXPECT_FALSE((*watch)->next([] {}));
+  EXPECT_TRUE((*watch)->finished());
+  EXPECT_EQ((*watch)->end_status().code(), StatusCode::kNotFound);
+  EXPECT_NE((*watch)->end_status().message().find(id), std::string::npos);
+}
+
+grpc::Status archive(EvodProcess& evod, const std::string& id, bool archived, v1::Job* job) {
+  v1::ArchiveJobRequest request;
+  request.set_id(id);
+  request.set_archived(archived);
+  return evod.stub().ArchiveJob(context_for(10).get(), request, job);
+}
+
+TEST_F(Evod, AnArchivedJobKeepsWhatItHoldsIsListedOnlyOnRequestAndStaysArchivedAcrossARestart) {
+  std::string live;
+  std::string done;
+  {
+    EvodProcess evod(state(), {"--worker-threads", "1"});
+    ASSERT_TRUE(evod.start());
+    live = submit(evod, long_spec()).id();
+    done = submit(evod, analytic_spec("sphere", 5, 4, 3, 1)).id();
+    wait_for(evod, done, [](const v1::Job& j) { return is_final(j); });
+    v1::Job job;
+    EXPECT_EQ(archive(evod, live, true, &job).error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+    ASSERT_TRUE(archive(evod, done, true, &job).ok());
+    EXPECT_TRUE(job.archived());
+    ASSERT_TRUE(archive(evod, done, true, &job).ok());  // again: no change, no error
+    EXPECT_EQ(ids_of(list(evod, v1::ListJobsRequest::ARCHIVED_EXCLUDED)), std::vector<std::string>{live});
+    EXPECT_EQ(ids_of(list(evod, v1::ListJobsRequest::ARCHIVED_ONLY)), std::vector<std::string>{done});
+    EXPECT_EQ(ids_of(list(evod, v1::ListJobsRequest::ARCHIVED_INCLUDED)), (std::vector<std::string>{live, done}));
+    v1::JobRequest request;
+    request.set_id(live);
+    ASSERT_TRUE(evod.stub().CancelJob(context_for(10).get(), request, &job).ok());
+    wait_for(evod, live, [](const v1::Job& j) { return is_final(j); });
+    EXPECT_EQ(evod.stop(SIGTERM), 0);
+  }
+  EvodProcess evod(state(), {"--worker-threads", "1"});
+  ASSERT_TRUE(evod.start());
+  EXPECT_TRUE(get(evod, done).archived());
+  EXPECT_EQ(ids_of(list(evod, v1::ListJobsRequest::ARCHIVED_ONLY)), std::vector<std::string>{done});
+  // its history and champion are all there
+  EXPECT_EQ(history(evod, done).size(), 4u);
+  EXPECT_TRUE(download(evod, done).status.ok());
+  v1::Job job;
+  ASSERT_TRUE(archive(evod, done, false, &job).ok());
+  EXPECT_FALSE(job.archived());
+  EXPECT_EQ(ids_of(list(evod, v1::ListJobsRequest::ARCHIVED_EXCLUDED)), (std::vector<std::string>{live, done}));
+  EXPECT_TRUE(list(evod, v1::ListJobsRequest::ARCHIVED_ONLY).jobs().empty());
+}
+
+grpc::Status update_labels(EvodProcess& evod, const std::string& id, const std::map<std::string, std::string>& set,
+                           const std::vector<std::string>& remove, v1::Job* job) {
+  v1::UpdateJobLabelsRequest request;
+  request.set_id(id);
+  for (const auto& [k, v] : set) (*request.mutable_set())[k] = v;
+  for (const auto& k : remove) request.add_remove(k);
+  return evod.stub().UpdateJobLabels(context_for(10).get(), request, job);
+}
+
+std::map<std::string, std::string> labels_of(const v1::Job& job) {
+  return {job.spec().labels().begin(), job.spec().labels().end()};
+}
+
+TEST_F(Evod, LabelsChangeInAnyStateUnderTheSubmitRulesAndStayAcrossARestart) {
+  std::string id;
+  const std::map<std::string, std::string> wanted = {{"suite", "evod-test"}, {"team", "legs"}};
+  {
+    EvodProcess evod(state(), {"--worker-threads", "1"});
+    ASSERT_TRUE(evod.start());
+    id = submit(evod, long_spec()).id();
+    wait_for(evod, id, [](const v1::Job& j) { return j.state() == v1::JOB_STATE_RUNNING; });
+    v1::Job job;
+    ASSERT_TRUE(update_labels(evod, id, {{"team", "arms"}, {"trial", "3"}}, {}, &job).ok());
+    ASSERT_TRUE(update_labels(evod, id, {{"team", "legs"}}, {"trial", "never-there"}, &job).ok());
+    EXPECT_EQ(labels_of(job), wanted);
+
+    // what the submit rules refuse is refused, naming it, and changes nothing
+    const grpc::Status bad_key = update_labels(evod, id, {{"Bad Key", "v"}}, {}, &job);
+    EXPECT_EQ(bad_key.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_NE(bad_key.error_message().find("labels key \"Bad Key\" is not valid"), std::string::npos)
+        << bad_key.error_message();
+    const grpc::Status long_value = update_labels(evod, id, {{"team", std::string(300, 'x')}}, {}, &job);
+    EXPECT_EQ(long_value.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_NE(long_value.error_message().find("at most 256"), std::string::npos) << long_value.error_message();
+    std::map<std::string, std::string> many;
+    for (int i = 0; i < 31; ++i) many["k" + std::to_string(i)] = "v";
+    const grpc::Status too_many = update_labels(evod, id, many, {}, &job);
+    EXPECT_EQ(too_many.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_NE(too_many.error_message().find("labels has 33 entries: must be at most 32"), std::string::npos)
+        << too_many.error_message();
+    const grpc::Status both = update_labels(evod, id, {{"team", "x"}}, {"team"}, &job);
+    EXPECT_EQ(both.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_NE(both.error_message().find("\"team\" is both set and removed"), std::string::npos) << both.error_message();
+    EXPECT_EQ(labels_of(get(evod, id)), wanted);
+
+    // the list filters by the new labels
+    v1::ListJobsRequest by_team;
+    (*by_team.mutable_labels())["team"] = "legs";
+    v1::ListJobsResponse page;
+    ASSERT_TRUE(evod.stub().ListJobs(context_for(10).get(), by_team, &page).ok());
+    EXPECT_EQ(ids_of(page), std::vector<std::string>{id});
+    evod.kill_now();  // the record on disk has them already
+  }
+  EvodProcess evod(state(), {"--worker-threads", "1"});
+  ASSERT_TRUE(evod.start());
+  EXPECT_EQ(labels_of(get(evod, id)), wanted);
+  v1::JobRequest request;
+  request.set_id(id);
+  v1::Job job;
+  ASSERT_TRUE(evod.stub().CancelJob(context_for(10).get(), request, &job).ok());
+  wait_for(evod, id, [](const v1::Job& j) { return is_final(j); });
+  ASSERT_TRUE(update_labels(evod, id, {}, {"team"}, &job).ok());  // a finished job's too
+  EXPECT_EQ(labels_of(job), (std::map<std::string, std::string>{{"suite", "evod-test"}}));
 }
 
 // Runs a small robot job to its end; its champion must replay to its recorded fitness.
