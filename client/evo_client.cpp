@@ -83,6 +83,25 @@ grpc::Status Client::resume_job(const std::string& id, v1::Job* job) {
   return job_call(&v1::Evo::StubInterface::ResumeJob, id, job);
 }
 
+grpc::Status Client::delete_job(const std::string& id, v1::Job* job) {
+  return job_call(&v1::Evo::StubInterface::DeleteJob, id, job);
+}
+
+grpc::Status Client::archive_job(const std::string& id, bool archived, v1::Job* job) {
+  grpc::ClientContext context;
+  set_call_deadline(&context);
+  v1::ArchiveJobRequest request;
+  request.set_id(id);
+  request.set_archived(archived);
+  return stub_->ArchiveJob(&context, request, job);
+}
+
+grpc::Status Client::update_job_labels(const v1::UpdateJobLabelsRequest& request, v1::Job* job) {
+  grpc::ClientContext context;
+  set_call_deadline(&context);
+  return stub_->UpdateJobLabels(&context, request, job);
+}
+
 grpc::Status Client::get_server_info(v1::ServerInfo* info) {
   grpc::ClientContext context;
   set_call_deadline(&context);

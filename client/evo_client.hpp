@@ -87,6 +87,9 @@ class Client {
   grpc::Status cancel_job(const std::string& id, v1::Job* job);
   grpc::Status pause_job(const std::string& id, v1::Job* job);
   grpc::Status resume_job(const std::string& id, v1::Job* job);
+  grpc::Status delete_job(const std::string& id, v1::Job* job);
+  grpc::Status archive_job(const std::string& id, bool archived, v1::Job* job);
+  grpc::Status update_job_labels(const v1::UpdateJobLabelsRequest& request, v1::Job* job);
   grpc::Status get_server_info(v1::ServerInfo* info);
 
   // ListJobs; with `all_pages`, follows next_page_token and returns every page's jobs in one response.
@@ -108,7 +111,7 @@ class Client {
                                  const std::function<bool(std::string_view data)>& on_data);
 
  private:
-  // one call that names a job and answers with its record (get, cancel, pause, resume)
+  // one call that names a job and answers with its record (get, cancel, pause, resume, delete)
   using JobMethod = grpc::Status (v1::Evo::StubInterface::*)(grpc::ClientContext*, const v1::JobRequest&, v1::Job*);
   grpc::Status job_call(JobMethod method, const std::string& id, v1::Job* job);
 

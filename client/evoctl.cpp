@@ -211,16 +211,33 @@ int main(int argc, char** argv) {
   std::vector<std::string> list_labels;
   int page_size = 0;
   bool list_all = false;
+  std::string list_sort = "created";
+  bool list_reverse = false;
+  bool list_archived = false;
+  bool list_include_archived = false;
   {
-    CLI::App* sub = app.add_subcommand("list", "list jobs, oldest first");
+    CLI::App* sub = app.add_subcommand("list", "list jobs, oldest first (archived jobs hidden)");
     add_common(sub, common);
     sub->add_option("--state", list_states, "only jobs in this state (repeatable): queued, running, paused, ...");
     sub->add_option("--label", list_labels, "only jobs with this key=value label (repeatable)");
     sub->add_option("--page-size", page_size, "jobs per page (0: the server's 100)");
     sub->add_flag("--all", list_all, "follow every page");
+    sub->add_option("--sort", list_sort,
+                    "order of the rows: created (oldest first), fitness (best first), runtime (longest first), "
+                    "generation (furthest first)")
+        ->capture_default_str();
+    sub->add_flag("--reverse", list_reverse, "the --sort order backwards");
+    auto* archived = sub->add_flag("--archived", list_archived, "only archived jobs");
+    sub->add_flag("--include-archived", list_include_archived, "archived jobs as well as the others")
+        ->excludes(archived);
     sub->callback([&] {
       command = [&] {
+        const auto order = evo::client::parse_job_order(list_sort);
+        if (!order) return fail(order.status());
         v1::ListJobsRequest request;
+        request.set_archived(list_archived           ? v1::ListJobsRequest::ARCHIVED_ONLY
+                             : list_include_archived ? v1::ListJobsRequest::ARCHIVED_INCLUDED
+                                                     : v1::ListJobsRequest::ARCHIVED_EXCLUDED);
         for (const auto& text : list_states) {
           auto state = evo::client::parse_state(text);
           if (!state) return fail(state.status());
@@ -235,6 +252,7 @@ int main(int argc, char** argv) {
         Client client = connect_to(common);
         v1::ListJobsResponse response;
         if (grpc::Status s = client.list_jobs(request, list_all, &response); !s.ok()) return fail(s, client);
+        evo::client::sort_jobs(*order, list_reverse, response.mutable_jobs());
         if (common.json) {
           print_json(response);
         } else {
@@ -337,6 +355,79 @@ int main(int argc, char** argv) {
       command = [&, call] {
         Client client = connect_to(common);
         return change_state(client, call, job_id, common.json);
+      };
+    });
+  }
+
+  // delete, archive, unarchive: each job named is tried in turn, and the exit code is the first failure's
+  std::vector<std::string> job_ids;
+  using JobsCall = std::function<grpc::Status(Client&, const std::string&, v1::Job*)>;
+  const std::vector<std::tuple<const char*, const char*, JobsCall, const char*, const char*>> jobs_calls = {
+      {"delete", "delete finished jobs with their history and champions",
+       [](Client& c, const std::string& id, v1::Job* job) { return c.delete_job(id, job); }, "deleted",
+       "`evoctl cancel {}` stops it; then delete it"},
+      {"archive", "hide finished jobs from `evoctl list`, keeping all they hold",
+       [](Client& c, const std::string& id, v1::Job* job) { return c.archive_job(id, true, job); }, "archived",
+       "`evoctl status {}` shows its state"},
+      {"unarchive", "take jobs out of the archive: `evoctl list` shows them again",
+       [](Client& c, const std::string& id, v1::Job* job) { return c.archive_job(id, false, job); }, "unarchived",
+       "`evoctl status {}` shows its state"},
+  };
+  for (const auto& [name, help, call, done, refused] : jobs_calls) {
+    CLI::App* sub = app.add_subcommand(name, help);
+    add_common(sub, common);
+    sub->add_option("JOB", job_ids, "job ids")->required();
+    sub->callback([&, call = call, done = done, refused = refused] {
+      command = [&, call, done, refused] {
+        Client client = connect_to(common);
+        int rc = evo::client::kExitOk;
+        for (const auto& id : job_ids) {
+          v1::Job job;
+          if (grpc::Status s = call(client, id, &job); !s.ok()) {
+            const std::string hint =
+                s.error_code() == grpc::StatusCode::FAILED_PRECONDITION ? fmt::format(fmt::runtime(refused), id) : "";
+            const int code = fail(s, client, hint);
+            if (rc == evo::client::kExitOk) rc = code;
+          } else if (common.json) {
+            print_json(job);
+          } else {
+            std::printf("%s %s (%s)\n", done, id.c_str(), evo::client::state_name(job.state()).c_str());
+          }
+        }
+        return rc;
+      };
+    });
+  }
+
+  // label
+  std::vector<std::string> label_set;
+  std::vector<std::string> label_remove;
+  {
+    CLI::App* sub = app.add_subcommand("label", "set or remove a job's labels (any state)");
+    add_common(sub, common);
+    sub->add_option("JOB", job_id, "job id")->required();
+    sub->add_option("LABEL", label_set, "key=value to set (a key the job has gets the new value)");
+    sub->add_option("--remove", label_remove, "key to remove (repeatable)")->allow_extra_args(false);
+    sub->callback([&] {
+      command = [&] {
+        if (label_set.empty() && label_remove.empty())
+          return fail(evo::invalid_argument("label: give key=value labels to set or --remove KEY"));
+        v1::UpdateJobLabelsRequest request;
+        request.set_id(job_id);
+        for (const auto& text : label_set) {
+          auto label = evo::parse_label(text);
+          if (!label) return fail(label.status());
+          (*request.mutable_set())[label->first] = label->second;
+        }
+        for (const auto& key : label_remove) request.add_remove(key);
+        Client client = connect_to(common);
+        v1::Job job;
+        if (grpc::Status s = client.update_job_labels(request, &job); !s.ok()) return fail(s, client);
+        if (common.json)
+          print_json(job);
+        else
+          std::printf("%s\n", evo::client::labels_text(job).c_str());
+        return evo::client::kExitOk;
       };
     });
   }

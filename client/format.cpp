@@ -10,6 +10,7 @@
 #include <ctime>
 #include <vector>
 
+#include "evo/job_spec.hpp"
 #include "evo/spec_rules.hpp"
 #include "evo_client.hpp"
 
@@ -61,6 +62,23 @@ v1::JobSpec with_defaults(v1::JobSpec spec) {
   fill_spec_defaults(spec);
   return spec;
 }
+
+// the labels as key=value, sorted by key (map order is unspecified), joined by `separator`
+std::string joined_labels(const v1::JobSpec& spec, std::string_view separator) {
+  std::vector<std::string> labels;
+  for (const auto& [k, v] : spec.labels()) labels.push_back(k + "=" + v);
+  std::sort(labels.begin(), labels.end());
+  std::string joined;
+  for (const auto& l : labels) joined += (joined.empty() ? "" : std::string(separator)) + l;
+  return joined;
+}
+
+constexpr std::pair<const char*, JobOrder> kJobOrders[] = {
+    {"created", JobOrder::kCreated},
+    {"fitness", JobOrder::kFitness},
+    {"runtime", JobOrder::kRuntime},
+    {"generation", JobOrder::kGeneration},
+};
 
 std::string gen_budget(const v1::Job& job) {
   const std::string done = job.generation() < 0 ? "-" : std::to_string(job.generation());
@@ -167,16 +185,9 @@ std::string format_job(const v1::Job& job, double now) {
   KeyValues items;
   items.add("id", job.id());
   if (!job.spec().name().empty()) items.add("name", job.spec().name());
-  if (!job.spec().labels().empty()) {
-    // map order is unspecified: sort the labels for a stable display
-    std::vector<std::string> labels;
-    for (const auto& [k, v] : job.spec().labels()) labels.push_back(k + "=" + v);
-    std::sort(labels.begin(), labels.end());
-    std::string joined;
-    for (const auto& l : labels) joined += (joined.empty() ? "" : ", ") + l;
-    items.add("labels", joined);
-  }
+  if (!job.spec().labels().empty()) items.add("labels", joined_labels(job.spec(), ", "));
   items.add("state", state_name(job.state()) + (job.message().empty() ? "" : ": " + job.message()));
+  if (job.archived()) items.add("archived", "yes (`evoctl list` shows it with --archived)");
   std::string generation = gen_budget(job);
   if (job.generations_budget() > 0 && job.generation() >= 0)
     generation += fmt::format(
@@ -208,15 +219,49 @@ std::string format_job(const v1::Job& job, double now) {
 
 std::string jobs_table(const google::protobuf::RepeatedPtrField<v1::Job>& jobs, double now) {
   std::vector<std::vector<std::string>> rows;
-  rows.push_back({"ID", "NAME", "TASK", "STATE", "GEN/BUDGET", "BEST", "BACKEND", "AGE/RUNTIME"});
+  rows.push_back({"ID", "NAME", "TASK", "ROBOT", "STATE", "GEN/BUDGET", "BEST", "BACKEND", "AGE/RUNTIME", "LABELS"});
   for (const auto& job : jobs) {
     const std::string age = is_set(job.created_at()) ? format_duration(now - epoch_seconds(job.created_at())) : "-";
     const std::string runtime = is_set(job.started_at()) ? format_duration(job.running_seconds()) : "-";
+    std::string labels = job.spec().labels().empty() ? "-" : joined_labels(job.spec(), ",");
+    if (labels.size() > kLabelsColumnWidth) labels = labels.substr(0, kLabelsColumnWidth - 3) + "...";
     rows.push_back({job.id(), job.spec().name().empty() ? "-" : job.spec().name(), with_defaults(job.spec()).task(),
-                    state_name(job.state()), gen_budget(job), format_fitness(job.best_fitness()),
-                    job.backend().empty() ? "-" : job.backend(), age + "/" + runtime});
+                    job.robot().empty() ? "-" : job.robot(),
+                    state_name(job.state()) + (job.archived() ? ", archived" : ""), gen_budget(job),
+                    format_fitness(job.best_fitness()), job.backend().empty() ? "-" : job.backend(),
+                    age + "/" + runtime, labels});
   }
   return table(rows);
+}
+
+Expected<JobOrder> parse_job_order(std::string_view name) {
+  if (const std::optional<JobOrder> order = from_name(name, kJobOrders)) return *order;
+  std::string names;
+  for (const auto& [n, order] : kJobOrders) names += (names.empty() ? "" : ", ") + std::string(n);
+  return invalid_argument(fmt::format("--sort = \"{}\" is not an order: must be one of {}", name, names));
+}
+
+void sort_jobs(JobOrder order, bool reverse, google::protobuf::RepeatedPtrField<v1::Job>* jobs) {
+  // whether a's row comes before b's in the order's own direction: the oldest first (ids count
+  // submissions: job-000999 before job-1000000), the best, the longest running, the furthest
+  const auto before = [order](const v1::Job& a, const v1::Job& b) {
+    switch (order) {
+      case JobOrder::kCreated:
+        return a.id().size() != b.id().size() ? a.id().size() < b.id().size() : a.id() < b.id();
+      case JobOrder::kFitness:
+        return a.best_fitness() > b.best_fitness();
+      case JobOrder::kRuntime:
+        return a.running_seconds() > b.running_seconds();
+      case JobOrder::kGeneration:
+        return a.generation() > b.generation();
+    }
+    return false;
+  };
+  std::stable_sort(jobs->begin(), jobs->end(), [&](const v1::Job& a, const v1::Job& b) {
+    if (order == JobOrder::kFitness && (std::isnan(a.best_fitness()) || std::isnan(b.best_fitness())))
+      return !std::isnan(a.best_fitness());  // no fitness: last
+    return reverse ? before(b, a) : before(a, b);
+  });
 }
 
 std::string format_server_info(const v1::ServerInfo& info, const std::string& address, double now) {
@@ -307,6 +352,11 @@ std::string state_change_text(const v1::Job& job, std::optional<v1::JobState> pr
       (job.state() == v1::JOB_STATE_RUNNING || job.state() == v1::JOB_STATE_QUEUED))
     word = job.state() == v1::JOB_STATE_RUNNING ? "resumed" : "resumed, queued";
   return job.id() + " " + word + (job.message().empty() ? "" : ": " + job.message());
+}
+
+std::string labels_text(const v1::Job& job) {
+  if (job.spec().labels().empty()) return job.id() + " has no labels";
+  return job.id() + " labels: " + joined_labels(job.spec(), ", ");
 }
 
 std::string champion_text(const std::string& id, const v1::ChampionHeader& h, const std::string& path) {

@@ -7,8 +7,10 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <string_view>
 
 #include "evo/progress.hpp"
+#include "evo/status.hpp"
 #include "evo/v1/evo.pb.h"
 
 namespace evo::client {
@@ -46,8 +48,21 @@ std::string submitted_text(const v1::Job& job);
 // A job's record, one "key: value" line per item (`evoctl status`).
 std::string format_job(const v1::Job& job, double now);
 
-// Jobs as an aligned table with the columns ID, NAME, TASK, STATE, GEN/BUDGET, BEST, BACKEND, AGE/RUNTIME.
+// Jobs as an aligned table with the columns ID, NAME, TASK, ROBOT, STATE (", archived" when it is), GEN/BUDGET,
+// BEST, BACKEND, AGE/RUNTIME, LABELS (k=v,k=v sorted by key, cut to kLabelsColumnWidth with "...").
 std::string jobs_table(const google::protobuf::RepeatedPtrField<v1::Job>& jobs, double now);
+inline constexpr std::size_t kLabelsColumnWidth = 40;
+
+// The orders of `evoctl list --sort`, each with the rows it puts first: kCreated the oldest (submission
+// order), kFitness the best, kRuntime the longest running, kGeneration the furthest.
+enum class JobOrder { kCreated, kFitness, kRuntime, kGeneration };
+
+// An order by its name: "created", "fitness", "runtime" or "generation"; another is an error naming it and them.
+Expected<JobOrder> parse_job_order(std::string_view name);
+
+// Sorts jobs by `order`, backwards when `reverse`; ties keep their order, and by fitness the jobs without a
+// finite fitness come last either way.
+void sort_jobs(JobOrder order, bool reverse, google::protobuf::RepeatedPtrField<v1::Job>* jobs);
 
 // What a server is and holds, one "key: value" line per item (`evoctl info`).
 std::string format_server_info(const v1::ServerInfo& info, const std::string& address, double now);
@@ -65,6 +80,9 @@ std::string history_csv_row(const v1::GenerationReport& report);
 // resumed" (running again after a pause), "job-000001 queued: waiting for a run slot"; empty when the
 // state is the one seen before.
 std::string state_change_text(const v1::Job& job, std::optional<v1::JobState> previous);
+
+// What `evoctl label` prints: "job-000001 labels: team=legs, trial=3", or "job-000001 has no labels".
+std::string labels_text(const v1::Job& job);
 
 // What `evoctl champion` prints about a downloaded file.
 std::string champion_text(const std::string& id, const v1::ChampionHeader& header, const std::string& path);

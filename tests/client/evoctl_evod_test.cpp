@@ -117,6 +117,111 @@ TEST_F(EvoctlEvod, PauseResumeAndCancelChangeTheState) {
   EXPECT_EQ(watched.exit_code, client::kExitCancelled) << watched.output;
 }
 
+// The line of `output` that holds `id`, or "" when none does.
+std::string row_of(const std::string& output, const std::string& id) {
+  const std::size_t at = output.find(id);
+  if (at == std::string::npos) return "";
+  const std::size_t start = output.rfind('\n', at) == std::string::npos ? 0 : output.rfind('\n', at) + 1;
+  return output.substr(start, output.find('\n', at) - start);
+}
+
+TEST_F(EvoctlEvod, LabelArchiveAndDeleteTidyTheJobList) {
+  std::vector<std::string> ids;
+  for (int i = 0; i < 3; ++i) {
+    const Outcome submitted = evoctl(evod_, "submit -q --preset sphere --generations 3 --population 8");
+    ASSERT_EQ(submitted.exit_code, 0) << submitted.output;
+    ids.push_back(trimmed(submitted.output));
+    ASSERT_EQ(evoctl(evod_, "watch " + ids.back()).exit_code, 0);
+  }
+
+  // labels: set, change and remove; refused as at submit
+  const Outcome set = evoctl(evod_, "label " + ids[0] + " team=legs trial=2");
+  ASSERT_EQ(set.exit_code, 0) << set.output;
+  EXPECT_EQ(trimmed(set.output), ids[0] + " labels: team=legs, trial=2");
+  const Outcome removed = evoctl(evod_, "label " + ids[0] + " team=arms --remove trial");
+  ASSERT_EQ(removed.exit_code, 0) << removed.output;
+  EXPECT_EQ(trimmed(removed.output), ids[0] + " labels: team=arms");
+  const Outcome bad = evoctl(evod_, "label " + ids[0] + " Team=x");
+  EXPECT_EQ(bad.exit_code, client::kExitUsage) << bad.output;
+  EXPECT_NE(bad.output.find("labels key \"Team\" is not valid"), std::string::npos) << bad.output;
+  EXPECT_EQ(evoctl(evod_, "label " + ids[0]).exit_code, client::kExitUsage);
+  EXPECT_NE(row_of(evoctl(evod_, "list").output, ids[0]).find("team=arms"), std::string::npos);
+  EXPECT_NE(row_of(evoctl(evod_, "list --label team=arms").output, ids[0]).find("team=arms"), std::string::npos);
+
+  // archive: hidden from the list unless asked for
+  const Outcome archived = evoctl(evod_, "archive " + ids[1]);
+  ASSERT_EQ(archived.exit_code, 0) << archived.output;
+  EXPECT_EQ(trimmed(archived.output), "archived " + ids[1] + " (succeeded)");
+  EXPECT_NE(evoctl(evod_, "status " + ids[1]).output.find("archived:"), std::string::npos);
+  EXPECT_EQ(evoctl(evod_, "status " + ids[0]).output.find("archived:"), std::string::npos);
+  const std::string plain = evoctl(evod_, "list").output;
+  EXPECT_EQ(row_of(plain, ids[1]), "") << plain;
+  EXPECT_NE(row_of(plain, ids[0]), "") << plain;
+  const std::string only = evoctl(evod_, "list --archived").output;
+  EXPECT_NE(row_of(only, ids[1]).find("succeeded, archived"), std::string::npos) << only;
+  EXPECT_EQ(row_of(only, ids[0]), "") << only;
+  const std::string all = evoctl(evod_, "list --include-archived").output;
+  for (const auto& id : ids) EXPECT_NE(row_of(all, id), "") << all;
+  EXPECT_EQ(evoctl(evod_, "list --archived --include-archived").exit_code, client::kExitUsage);
+
+  // delete: several at once; an unknown one is said and the others still go
+  const Outcome deleted = evoctl(evod_, "delete " + ids[2] + " job-999999 " + ids[1]);
+  EXPECT_EQ(deleted.exit_code, client::kExitNotFound) << deleted.output;
+  EXPECT_NE(deleted.output.find("deleted " + ids[2] + " (succeeded)"), std::string::npos) << deleted.output;
+  EXPECT_NE(deleted.output.find("deleted " + ids[1] + " (succeeded)"), std::string::npos) << deleted.output;
+  EXPECT_NE(deleted.output.find("NOT_FOUND"), std::string::npos) << deleted.output;
+  EXPECT_EQ(evoctl(evod_, "status " + ids[2]).exit_code, client::kExitNotFound);
+  EXPECT_EQ(evoctl(evod_, "history " + ids[1]).exit_code, client::kExitNotFound);
+  EXPECT_EQ(row_of(evoctl(evod_, "list --include-archived").output, ids[2]), "");
+
+  // a live job is not deleted: the hint says to cancel it
+  const Outcome live =
+      evoctl(evod_, "submit -q --task rastrigin --dimensions 20000 --population 31 --generations 5000");
+  ASSERT_EQ(live.exit_code, 0) << live.output;
+  const std::string id = trimmed(live.output);
+  const Outcome refused = evoctl(evod_, "delete " + id);
+  EXPECT_EQ(refused.exit_code, client::kExitFailedPrecondition) << refused.output;
+  EXPECT_NE(refused.output.find("cancel it first"), std::string::npos) << refused.output;
+  EXPECT_NE(refused.output.find("`evoctl cancel " + id + "`"), std::string::npos) << refused.output;
+  EXPECT_EQ(evoctl(evod_, "archive " + id).exit_code, client::kExitFailedPrecondition);
+  EXPECT_EQ(evoctl(evod_, "cancel " + id).exit_code, 0);
+}
+
+TEST_F(EvoctlEvod, ListSortsByTheOrderAskedAndShowsEachJobsRobot) {
+  // budgets of 4, 9 and 2 generations
+  std::vector<std::string> ids;
+  for (const char* generations : {"4", "9", "2"}) {
+    const Outcome submitted =
+        evoctl(evod_, std::string("submit -q --preset sphere --population 8 --generations ") + generations);
+    ASSERT_EQ(submitted.exit_code, 0) << submitted.output;
+    ids.push_back(trimmed(submitted.output));
+    ASSERT_EQ(evoctl(evod_, "watch " + ids.back()).exit_code, 0);
+  }
+  const auto order = [&](const std::string& args) {
+    const std::string out = evoctl(evod_, "list " + args).output;
+    std::vector<std::string> sorted = ids;
+    std::sort(sorted.begin(), sorted.end(),
+              [&](const std::string& a, const std::string& b) { return out.find(a) < out.find(b); });
+    return sorted;
+  };
+  EXPECT_EQ(order(""), ids);
+  EXPECT_EQ(order("--sort generation"), (std::vector<std::string>{ids[1], ids[0], ids[2]}));
+  EXPECT_EQ(order("--sort generation --reverse"), (std::vector<std::string>{ids[2], ids[0], ids[1]}));
+  EXPECT_EQ(order("--sort created --reverse"), (std::vector<std::string>{ids[2], ids[1], ids[0]}));
+  const Outcome bad = evoctl(evod_, "list --sort best");
+  EXPECT_EQ(bad.exit_code, client::kExitUsage) << bad.output;
+  EXPECT_NE(bad.output.find("--sort = \"best\""), std::string::npos) << bad.output;
+
+  // a robot job's row names its robot (known at submit), an analytic one's none
+  const Outcome walker = evoctl(evod_, "submit -q --task walk --robot quadruped --population 4 --generations 1000");
+  ASSERT_EQ(walker.exit_code, 0) << walker.output;
+  const std::string walk_id = trimmed(walker.output);
+  const std::string listed = evoctl(evod_, "list").output;
+  EXPECT_NE(row_of(listed, walk_id).find(" quadruped "), std::string::npos) << listed;
+  EXPECT_EQ(row_of(listed, ids[0]).find("quadruped"), std::string::npos) << listed;
+  EXPECT_EQ(evoctl(evod_, "cancel " + walk_id).exit_code, 0);
+}
+
 TEST_F(EvoctlEvod, ErrorsNameTheProblemAndExitWithTheirCode) {
   const Outcome bad = evoctl(evod_, "submit --preset sphere --population 1");
   EXPECT_EQ(bad.exit_code, client::kExitUsage) << bad.output;

@@ -587,6 +587,97 @@ TEST(Champion, TheLineSaysWhatWasWritten) {
             "sha256 ab12cd34ef56…, written to out.json");
 }
 
+// --- the job list ---
+
+v1::Job listed_job(const std::string& id, float best, double running, std::int64_t generation) {
+  v1::Job job;
+  job.set_id(id);
+  job.set_best_fitness(best);
+  job.set_running_seconds(running);
+  job.set_generation(generation);
+  return job;
+}
+
+std::vector<std::string> ids_in_order(const google::protobuf::RepeatedPtrField<v1::Job>& jobs) {
+  std::vector<std::string> ids;
+  for (const auto& job : jobs) ids.push_back(job.id());
+  return ids;
+}
+
+TEST(List, EachSortPutsItsFirstRowsFirstAndJobsWithoutAFitnessLast) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  google::protobuf::RepeatedPtrField<v1::Job> jobs;
+  // a: oldest, no fitness yet; b: best, shortest; c: newest (ids count submissions), furthest; d: ties c's
+  // fitness, longest
+  const std::string a = "job-1", b = "job-2", c = "job-10", d = "job-9";
+  *jobs.Add() = listed_job(a, nan, 0.0, -1);
+  *jobs.Add() = listed_job(b, 5.0f, 1.0, 3);
+  *jobs.Add() = listed_job(c, -2.0f, 2.0, 9);
+  *jobs.Add() = listed_job(d, -2.0f, 8.0, 4);
+  const auto sorted = [&](JobOrder order, bool reverse) {
+    auto copy = jobs;
+    sort_jobs(order, reverse, &copy);
+    return ids_in_order(copy);
+  };
+  using Ids = std::vector<std::string>;
+  EXPECT_EQ(sorted(JobOrder::kCreated, false), (Ids{a, b, d, c}));
+  EXPECT_EQ(sorted(JobOrder::kCreated, true), (Ids{c, d, b, a}));
+  EXPECT_EQ(sorted(JobOrder::kFitness, false), (Ids{b, c, d, a}));  // ties keep their order
+  EXPECT_EQ(sorted(JobOrder::kFitness, true), (Ids{c, d, b, a}));   // no fitness: last either way
+  EXPECT_EQ(sorted(JobOrder::kRuntime, false), (Ids{d, c, b, a}));
+  EXPECT_EQ(sorted(JobOrder::kGeneration, false), (Ids{c, d, b, a}));
+  EXPECT_EQ(sorted(JobOrder::kGeneration, true), (Ids{a, b, d, c}));
+  for (const char* name : {"created", "fitness", "runtime", "generation"}) EXPECT_TRUE(parse_job_order(name)) << name;
+  const auto bad = parse_job_order("best");
+  ASSERT_FALSE(bad);
+  EXPECT_EQ(bad.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(bad.status().message(),
+            "--sort = \"best\" is not an order: must be one of created, fitness, runtime, generation");
+}
+
+TEST(List, TheTableShowsTheRobotTheArchivalAndTheLabelsCutToTheirColumn) {
+  google::protobuf::RepeatedPtrField<v1::Job> jobs;
+  v1::Job& walker = *jobs.Add();
+  walker.set_id("job-000001");
+  walker.mutable_spec()->set_task("walk");
+  walker.set_robot("crab");
+  walker.set_state(v1::JOB_STATE_SUCCEEDED);
+  walker.set_archived(true);
+  (*walker.mutable_spec()->mutable_labels())["team"] = "legs";
+  (*walker.mutable_spec()->mutable_labels())["arm"] = "none";
+  v1::Job& sphere = *jobs.Add();
+  sphere.set_id("job-000002");
+  sphere.mutable_spec()->set_task("sphere");
+  sphere.set_state(v1::JOB_STATE_RUNNING);
+  (*sphere.mutable_spec()->mutable_labels())["note"] = std::string(60, 'x');
+  const std::vector<std::string> lines = split(jobs_table(jobs, 0.0), '\n');
+  ASSERT_EQ(lines.size(), 3u);
+  const auto cells = [](const std::string& line) {
+    std::vector<std::string> out;
+    std::stringstream in(line);
+    for (std::string cell; in >> cell;) out.push_back(cell);
+    return out;
+  };
+  // ID NAME TASK ROBOT STATE(, archived) GEN/BUDGET BEST BACKEND AGE/RUNTIME LABELS
+  const std::vector<std::string> header = cells(lines[0]);
+  ASSERT_EQ(header.size(), 10u);
+  EXPECT_EQ(header[3], "ROBOT");
+  EXPECT_EQ(header[9], "LABELS");
+  const std::vector<std::string> first = cells(lines[1]);
+  ASSERT_EQ(first.size(), 11u) << lines[1];  // "succeeded, archived" is two words
+  EXPECT_EQ(first[3], "crab");
+  EXPECT_EQ(first[4] + " " + first[5], "succeeded, archived");
+  EXPECT_EQ(first[10], "arm=none,team=legs");  // sorted by key
+  const std::vector<std::string> second = cells(lines[2]);
+  ASSERT_EQ(second.size(), 10u) << lines[2];
+  EXPECT_EQ(second[3], "-");  // an analytic task has no robot
+  EXPECT_EQ(second[9].size(), kLabelsColumnWidth);
+  EXPECT_EQ(second[9], "note=" + std::string(kLabelsColumnWidth - 8, 'x') + "...");
+  // the columns line up: LABELS starts at the same place in every row
+  EXPECT_EQ(lines[1].find("arm=none"), lines[0].find("LABELS"));
+  EXPECT_EQ(lines[2].find("note="), lines[0].find("LABELS"));
+}
+
 // --- JSON output ---
 
 TEST(Status, ARobotJobSaysWhereItsControllersRunAndAnAnalyticOneDoesNot) {
