@@ -2,6 +2,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <set>
+
 namespace evo::dashboard {
 
 std::string sse_text(const Event& event) {
@@ -122,6 +124,20 @@ std::int64_t JobFeeds::watches_started() const {
   return watches_started_;
 }
 
+void JobFeeds::forget_unlisted(const v1::ListJobsResponse& listed) {
+  std::set<std::string> ids;
+  for (const v1::Job& job : listed.jobs()) ids.insert(job.id());
+  // only ended feeds: a running one follows its job, and a job submitted since the list was read is not in it
+  for (auto it = feeds_.begin(); it != feeds_.end();) {
+    if (it->second->log_.closed() && !ids.contains(it->first)) {
+      it->second->thread_.join();  // the log's close is the thread's last step
+      it = feeds_.erase(it);
+    } else {
+      ++it;
+    }
+  }
+}
+
 void JobFeeds::poll_jobs() {
   client::Client client = connect_();
   std::string last;
@@ -137,11 +153,13 @@ void JobFeeds::poll_jobs() {
     const grpc::Status status = client.list_jobs(v1::ListJobsRequest(), true, &response);
     const std::string name = status.ok() ? "jobs" : "failure";
     std::string data = status.ok() ? client::to_json(response) : error_json(status);
+    lock.lock();
+    // the feeds of jobs that left the list go before a reader can see the list without them
+    if (status.ok()) forget_unlisted(response);
     if (name + data != last) {
       last = name + data;
       jobs_.append(name, std::move(data));
     }
-    lock.lock();
     poll_cv_.wait_for(lock, options_.list_interval, [&] { return stopping_; });
   }
 }

@@ -109,7 +109,9 @@ class JobFeeds {
   JobFeeds(const JobFeeds&) = delete;
   JobFeeds& operator=(const JobFeeds&) = delete;
 
-  // The feed of job `id`: the running one, the one that ended with the job, or a new one.
+  // The feed of job `id`: the running one, the one that ended with the job, or a new one. An ended feed is
+  // kept while the job list has its job; once the job has left the list (deleted, or archived), the next
+  // call starts a new feed, which for a deleted job ends with NOT_FOUND.
   std::shared_ptr<const JobFeed> job(const std::string& id);
 
   // The job list's events: "jobs" (data: ListJobsResponse of every job, all pages) each time it changes, and
@@ -123,6 +125,7 @@ class JobFeeds {
  private:
   void watch(const std::string& id, JobFeed* feed);
   void poll_jobs();
+  void forget_unlisted(const v1::ListJobsResponse& listed);             // mutex_ held
   bool jobs_followed(std::chrono::steady_clock::time_point now) const;  // mutex_ held
 
   std::function<client::Client()> connect_;

@@ -230,6 +230,45 @@ TEST_F(DashboardFeeds, AJobThatDoesNotExistEndsItsFeedWithNotFound) {
   EXPECT_EQ(json::parse(all[0].data)["code"], "NOT_FOUND");
 }
 
+TEST_F(DashboardFeeds, AJobDeletedAfterItsFeedEndedIsNotFoundOnceTheListHasLostIt) {
+  EvodProcess evod(state(), {});
+  ASSERT_TRUE(evod.start());
+  const std::string address = evod.address();
+  const std::string id = submit(address, sphere_job(5));
+  FeedOptions options;
+  options.list_interval = 50ms;
+  JobFeeds feeds([address] { return client::connect(address); }, options);
+  const auto ended = feeds.job(id);
+  const std::vector<Event> before = read_to_end(ended->log());
+  ASSERT_FALSE(before.empty());
+  ASSERT_EQ(before.back().name, "end");
+  client::Client c = client::connect(address);
+  v1::Job last;
+  const grpc::Status deleted = c.delete_job(id, &last);
+  ASSERT_TRUE(deleted.ok()) << deleted.error_message();
+
+  // the list loses the job; from then on its feed asks evod again, which no longer has it
+  bool gone = false;
+  std::int64_t seen = -1;
+  const auto deadline = std::chrono::steady_clock::now() + 30s;
+  while (!gone && std::chrono::steady_clock::now() < deadline) {
+    std::vector<Event> events;
+    feeds.jobs().wait_after(seen, 200ms, &events);
+    for (const Event& e : events) {
+      seen = e.id;
+      if (e.name == "jobs") gone = json::parse(e.data).value("jobs", json::array()).empty();
+    }
+  }
+  ASSERT_TRUE(gone) << "the job list still has " << id;
+  const auto again = feeds.job(id);
+  EXPECT_NE(again.get(), ended.get());
+  const std::vector<Event> after = read_to_end(again->log());
+  ASSERT_EQ(after.size(), 1u);
+  EXPECT_EQ(after[0].name, "failure");
+  EXPECT_EQ(json::parse(after[0].data)["code"], "NOT_FOUND");
+  EXPECT_EQ(feeds.watches_started(), 2);
+}
+
 // A dashboard server on a free port, serving on its own thread.
 class Dashboard {
  public:
