@@ -371,16 +371,19 @@ Expected<v1::JobSpec> build_job_spec(const std::string& job_file, const std::str
   if (!job_file.empty() && !preset_name.empty())
     return invalid_argument("give a job file or --preset, not both (flags override either)");
   v1::JobSpec spec;
+  std::string origin;
   if (!job_file.empty()) {
     auto loaded = load_job_file(job_file);
     if (!loaded) return loaded.status();
     spec = std::move(*loaded);
+    origin = "job file " + job_file;
   } else if (!preset_name.empty()) {
     auto named = preset(preset_name);
     if (!named) return named.status();
     spec = std::move(*named);
+    origin = "the preset " + preset_name;
   }
-  EVO_RETURN_IF_ERROR(flags.apply(spec));
+  EVO_RETURN_IF_ERROR(flags.apply(spec, origin));
   return spec;
 }
 

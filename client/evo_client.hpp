@@ -177,7 +177,7 @@ std::optional<std::string_view> preset_job_file(std::string_view name);
 Expected<v1::JobSpec> preset(std::string_view name);
 
 // The spec `evoctl submit` sends: the job file or the preset (at most one of them; neither: an empty
-// spec), then the flags on top.
+// spec), then the flags on top (SpecFlags::apply, which refuses a field that the job would not read).
 Expected<v1::JobSpec> build_job_spec(const std::string& job_file, const std::string& preset_name,
                                      const SpecFlags& flags);
 

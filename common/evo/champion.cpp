@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "evo/atomic_file.hpp"
+#include "evo/spec_rules.hpp"
 
 namespace evo {
 namespace {
@@ -39,6 +40,16 @@ json job_of_version_1(json job) {
     walk.erase(has_file ? "robot" : "robot_file");
   }
   return job;
+}
+
+// Clears the fields that the job does not read (unread_field): evo 0.1 wrote every part, whatever the task.
+void clear_unread_fields(v1::JobSpec& spec) {
+  for (const SpecField& f : spec_fields()) {
+    if (!is_set(spec, f) || !unread_field(spec, f.path)) continue;
+    google::protobuf::Message* m = &spec;
+    for (const auto* parent : f.parents) m = m->GetReflection()->MutableMessage(m, parent);
+    m->GetReflection()->ClearField(m, f.field);
+  }
 }
 
 }  // namespace
@@ -94,6 +105,7 @@ Expected<ChampionRecord> parse_champion(const std::string& text, const std::stri
     if (const auto s = google::protobuf::util::JsonStringToMessage(job.dump(), &r.spec, options); !s.ok()) {
       return invalid_argument(source + ": job is not a JobSpec: " + std::string(s.message()));
     }
+    if (version == 1) clear_unread_fields(r.spec);
     r.backend = j.at("backend").get<std::string>();
     r.generation = j.at("generation").get<std::int64_t>();
     r.fitness = j.at("fitness").get<float>();

@@ -1,6 +1,7 @@
 #include "evo/job_spec.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <algorithm>
 #include <cmath>
@@ -105,39 +106,58 @@ Status compile_goal(const v1::GoalSpec& g, std::uint64_t seed, JobModel& m) {
   return Status::ok();
 }
 
-// The parts of EsParams that belong to one strategy: a job of another strategy leaves them without defaults and
-// may not set them.
-constexpr std::pair<const char*, Strategy> kStrategyParts[] = {
-    {"es.offspring", Strategy::kGa},      {"es.crossover_rate", Strategy::kGa}, {"es.mutation_rate", Strategy::kGa},
-    {"es.mutation_sigma", Strategy::kGa}, {"es.elite_fraction", Strategy::kGa}, {"es.shaping", Strategy::kGa},
-    {"es.openai", Strategy::kOpenAiEs},   {"es.pgpe", Strategy::kPgpe}};
+// Whether a task runs robot episodes, by its name (is_robot_task, before the task is compiled).
+bool robot_task_name(std::string_view task) { return task == "walk" || task == "goal"; }
 
-// The parts of a spec that a job does not use, left without defaults: the task's top-level parts, and the parts
-// of the strategies other than `strategy` (all of them for a name that is no strategy, which its rule refuses).
-std::vector<std::string_view> unused_parts(std::string_view task, std::string_view strategy) {
+template <Strategy S>
+bool strategy_is(std::string_view strategy) {
+  return strategy == strategy_name(S);
+}
+
+// The parts of a spec that only some jobs read: those whose `selector` field (task or es.strategy) has a value
+// that `reads` accepts. The other jobs leave them without defaults and may not set them.
+struct PartReaders {
+  const char* part;
+  const char* selector;
+  bool (*reads)(std::string_view selected);
+};
+constexpr PartReaders kPartReaders[] = {
+    // a robot's genome is its controller's
+    {"dimensions", "task", [](std::string_view task) { return !robot_task_name(task); }},
+    {"walk", "task", robot_task_name},
+    {"goal", "task", [](std::string_view task) { return task == "goal"; }},
+    {"physics", "task", robot_task_name},
+    {"es.offspring", "es.strategy", strategy_is<Strategy::kGa>},
+    {"es.crossover_rate", "es.strategy", strategy_is<Strategy::kGa>},
+    {"es.mutation_rate", "es.strategy", strategy_is<Strategy::kGa>},
+    {"es.mutation_sigma", "es.strategy", strategy_is<Strategy::kGa>},
+    {"es.elite_fraction", "es.strategy", strategy_is<Strategy::kGa>},
+    {"es.shaping", "es.strategy", strategy_is<Strategy::kGa>},
+    {"es.openai", "es.strategy", strategy_is<Strategy::kOpenAiEs>},
+    {"es.pgpe", "es.strategy", strategy_is<Strategy::kPgpe>}};
+
+// The value of the selector at `path` ("task" or "es.strategy") in `spec`, or its default when it is unset.
+std::string selected_value(const v1::JobSpec& spec, std::string_view path) {
+  const std::string& value = path == "task" ? spec.task() : spec.es().strategy();
+  return value.empty() ? find_spec_field(path)->rule->default_value() : value;
+}
+
+// The parts of a spec that its job does not read, left without defaults (all of a strategy's, for a name that
+// is no strategy, which its rule refuses).
+std::vector<std::string_view> unread_parts(const v1::JobSpec& spec) {
   std::vector<std::string_view> parts;
-  if (task == "walk") {
-    parts = {"goal", "dimensions"};  // a robot's genome length is its controller's
-  } else if (task == "goal") {
-    parts = {"dimensions"};
-  } else {
-    parts = {"walk", "goal", "physics"};
-  }
-  for (const auto& [part, owner] : kStrategyParts) {
-    if (strategy != strategy_name(owner)) parts.push_back(part);
+  for (const PartReaders& p : kPartReaders) {
+    if (!p.reads(selected_value(spec, p.selector))) parts.push_back(p.part);
   }
   return parts;
 }
 
-// Refuses a field that the job's strategy does not have.
-Status check_strategy_parts(const v1::JobSpec& spec) {
+// Refuses a set field that the job does not read.
+Status check_fields_read(const v1::JobSpec& spec) {
   for (const SpecField& f : spec_fields()) {
     if (!is_set(spec, f)) continue;
-    for (const auto& [part, owner] : kStrategyParts) {
-      if (spec.es().strategy() != strategy_name(owner) && is_under_any(f.path, {part})) {
-        return invalid_argument(fmt::format("{} = {} applies to es.strategy \"{}\" only, and this job's is \"{}\"",
-                                            f.path, value_text(spec, f), strategy_name(owner), spec.es().strategy()));
-      }
+    if (const auto unread = unread_field(spec, f.path)) {
+      return invalid_argument(fmt::format("{} = {} {}", f.path, value_text(spec, f), unread->reason));
     }
   }
   return Status::ok();
@@ -219,18 +239,37 @@ std::vector<Destination> draw_destinations(const v1::GoalSpec& g, std::uint64_t 
   return out;
 }
 
+std::optional<UnreadField> unread_field(const v1::JobSpec& spec, std::string_view path) {
+  for (const PartReaders& p : kPartReaders) {
+    const std::string selected = selected_value(spec, p.selector);
+    if (!is_under_any(path, {p.part}) || p.reads(selected)) continue;
+    // the selector's values that read the part: "task \"walk\" or \"goal\""
+    std::vector<std::string> readers;
+    for (const std::string& choice : find_spec_field(p.selector)->rule->choices()) {
+      if (p.reads(choice)) readers.push_back(fmt::format("\"{}\"", choice));
+    }
+    std::string names = readers.back();
+    if (readers.size() > 1) {
+      names = fmt::format("{} or {}", fmt::join(readers.begin(), readers.end() - 1, ", "), readers.back());
+    }
+    const bool defaulted = !is_set(spec, *find_spec_field(p.selector));
+    return UnreadField{p.selector, fmt::format("applies to {} {} only, and this job's is \"{}\"{}", p.selector, names,
+                                               selected, defaulted ? " (the default)" : "")};
+  }
+  return std::nullopt;
+}
+
 Expected<JobModel> compile_job(const v1::JobSpec& submitted) {
   JobModel m{};
   v1::JobSpec spec = submitted;
-  const std::string task = spec.task().empty() ? find_spec_field("task")->rule->default_value() : spec.task();
-  const std::string strategy =
-      spec.es().strategy().empty() ? find_spec_field("es.strategy")->rule->default_value() : spec.es().strategy();
-  fill_spec_defaults(spec, unused_parts(task, strategy));
+  const std::string task = selected_value(spec, "task");
+  fill_spec_defaults(spec, unread_parts(spec));
   EVO_RETURN_IF_ERROR(check_spec_fields(spec));
-  EVO_RETURN_IF_ERROR(check_strategy_parts(spec));
+  // on the spec as submitted, where an unset selector says that it takes its default
+  EVO_RETURN_IF_ERROR(check_fields_read(submitted));
   EVO_RETURN_IF_ERROR(check_labels(spec));
 
-  if (task == "walk" || task == "goal") {
+  if (robot_task_name(task)) {
     EVO_RETURN_IF_ERROR(compile_walk(spec.walk(), spec.physics(), task == "goal", m));
     if (task == "goal") EVO_RETURN_IF_ERROR(compile_goal(spec.goal(), spec.seed(), m));
   } else {

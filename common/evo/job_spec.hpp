@@ -149,6 +149,19 @@ struct JobModel {
 // Checks every field of `spec` and derives the model; errors name the field, the value and the limit.
 Expected<JobModel> compile_job(const v1::JobSpec& spec);
 
+// A field of a spec that its job does not read: a part that only some tasks or strategies read (`walk` the robot
+// tasks, `dimensions` the analytic ones, `es.openai` OpenAI-ES, ...). compile_job refuses such a field when it is
+// set, and leaves it without a default.
+struct UnreadField {
+  std::string_view selector;  // the field whose value decides: "task" or "es.strategy"
+  // why: "applies to task \"walk\" or \"goal\" only, and this job's is \"sphere\"", with " (the default)" when the
+  // selector is unset
+  std::string reason;
+};
+
+// Whether the job of `spec` reads the ruled field at `path` ("walk.hidden"): nullopt when it does.
+std::optional<UnreadField> unread_field(const v1::JobSpec& spec, std::string_view path);
+
 // The sets of destinations a goal job draws: evolution's (JobModel::destinations), and the walking check's,
 // apart from them.
 inline constexpr std::uint32_t kEvolutionDestinations = 0;

@@ -3,9 +3,11 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include <algorithm>
 #include <cctype>
 
 #include "evo/atomic_file.hpp"
+#include "evo/job_spec.hpp"
 #include "evo/robot.hpp"
 
 namespace evo {
@@ -30,6 +32,8 @@ std::string argument_name(const SpecField& f) {
     case FieldDescriptor::CPPTYPE_FLOAT:
     case FieldDescriptor::CPPTYPE_DOUBLE:
       return "NUMBER";
+    case FieldDescriptor::CPPTYPE_BOOL:
+      return "{true,false}";
     default:
       return "TEXT";
   }
@@ -72,12 +76,37 @@ void SpecFlags::add_to(CLI::App& app) {
   app.add_option("--label", labels_, "key=value tag (repeatable)")->type_name("KEY=VALUE")->group("Job spec");
 }
 
-Status SpecFlags::apply(v1::JobSpec& spec) const {
+Status SpecFlags::apply(v1::JobSpec& spec, std::string_view origin) const {
   v1::JobSpec edited = spec;
   for (const auto& [field, text] : given_) {
     EVO_RETURN_IF_ERROR(set_from_text(edited, *field, text, "--" + field->rule->flag()));
   }
-  if (robot_) EVO_RETURN_IF_ERROR(set_robot(*robot_, {}, edited.mutable_walk()));
+  // the flags the job would not read: their own fields, and the robot's before its file is read
+  for (const auto& [field, text] : given_) {
+    if (const auto unread = unread_field(edited, field->path)) {
+      return invalid_argument(fmt::format("--{} sets {}, which {}", field->rule->flag(), field->path, unread->reason));
+    }
+  }
+  if (robot_) {
+    const char* field = is_robot_path(*robot_) ? "walk.robot_file" : "walk.robot";
+    if (const auto unread = unread_field(edited, field)) {
+      return invalid_argument(fmt::format("--robot sets {}, which {}", field, unread->reason));
+    }
+    EVO_RETURN_IF_ERROR(set_robot(*robot_, {}, edited.mutable_walk()));
+  }
+  // the fields of `origin` that the job would not read, because a flag changed its task or strategy, or not
+  for (const SpecField& f : spec_fields()) {
+    if (!is_set(edited, f)) continue;
+    const auto unread = unread_field(edited, f.path);
+    if (!unread) continue;
+    const std::string what = fmt::format("{} = {} {}", f.path, value_text(edited, f), unread->reason);
+    const SpecField& selector = *find_spec_field(unread->selector);
+    const auto by_flag =
+        std::find_if(given_.rbegin(), given_.rend(), [&](const auto& g) { return g.first == &selector; });
+    if (by_flag == given_.rend()) return invalid_argument(fmt::format("{}: {}", origin, what));
+    return invalid_argument(
+        fmt::format("--{} {} does not fit {}, whose {}", selector.rule->flag(), by_flag->second, origin, what));
+  }
   for (const std::string& text : labels_) {
     auto label = parse_label(text);
     if (!label) return label.status();
@@ -103,10 +132,7 @@ Status set_robot(const std::string& robot, const std::filesystem::path& base_dir
   if (file.is_relative() && !base_dir.empty()) file = base_dir / file;
   auto text = read_file(file.string());
   if (!text) return Status(text.status().code(), "robot file: " + text.status().message());
-  if (text->size() > kMaxRobotFileBytes) {
-    return invalid_argument(fmt::format("robot file {} has {} bytes: a robot file holds at most {} bytes",
-                                        file.string(), text->size(), kMaxRobotFileBytes));
-  }
+  if (auto robot = parse_robot(*text, file.string()); !robot) return robot.status();
   walk->set_robot_file(std::move(*text));
   return Status::ok();
 }

@@ -34,9 +34,11 @@ class SpecFlags {
   // Adds the flags to `app`, each in the group of its part of the spec.
   void add_to(CLI::App& app);
 
-  // Writes the flags that were given into `spec` (a robot path relative to the working directory); an error
-  // names the flag and the value, and leaves `spec` as it was.
-  Status apply(v1::JobSpec& spec) const;
+  // Writes the flags that were given into `spec` (a robot path relative to the working directory), which came
+  // from `origin` ("the preset sphere", "job file job.json"; empty: an empty spec). An error names the flag and
+  // the value, and leaves `spec` as it was. A field that the job would not read (unread_field, job_spec.hpp) is
+  // such an error: a flag's own, or one that `origin` sets and a flag's task or strategy leaves unread.
+  Status apply(v1::JobSpec& spec, std::string_view origin = "") const;
 
  private:
   std::vector<std::pair<const SpecField*, std::string>> given_;  // in the order they were given
@@ -48,7 +50,8 @@ class SpecFlags {
 Expected<std::pair<std::string, std::string>> parse_label(std::string_view text);
 
 // Sets the walk's robot: a built-in name into walk.robot, or the text of the file that a path
-// (is_robot_path) names (a relative one against `base_dir`) into walk.robot_file.
+// (is_robot_path) names (a relative one against `base_dir`) into walk.robot_file, once it parses: an error in it
+// names the file and the line ("robots/crab.robot:3: ...").
 Status set_robot(const std::string& robot, const std::filesystem::path& base_dir, v1::WalkSpec* walk);
 
 }  // namespace evo

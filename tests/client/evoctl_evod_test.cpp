@@ -98,6 +98,24 @@ TEST_F(EvoctlEvod, SubmitWatchDownloadAndReplayAChampion) {
   EXPECT_NE(replayed.output.find("identical"), std::string::npos) << replayed.output;
 }
 
+TEST_F(EvoctlEvod, ARobotFileErrorOrAnUnreadFlagIsRefusedBeforeAnythingIsSubmitted) {
+  // line 3 is a body without its shape: the error names the file given and the line
+  const std::string robot =
+      dir_.write("broken.robot", "robot broken\nbody torso box 0.2 0.2 0.2 mass 1 at 0 0 1\nbody leg\n");
+  const Outcome broken = evoctl(evod_, "submit --task walk --robot " + robot);
+  EXPECT_EQ(broken.exit_code, client::kExitUsage) << broken.output;
+  EXPECT_NE(broken.output.find("evoctl: " + robot + ":3: "), std::string::npos) << broken.output;
+  EXPECT_EQ(broken.output.find("walk.robot_file"), std::string::npos) << broken.output;
+  // a walk flag on an analytic task names the flag and why
+  const Outcome unread = evoctl(evod_, "submit --task sphere --robot " + robot);
+  EXPECT_EQ(unread.exit_code, client::kExitUsage) << unread.output;
+  EXPECT_NE(unread.output.find("--robot sets walk.robot_file, which applies to task \"walk\" or \"goal\" only"),
+            std::string::npos)
+      << unread.output;
+  const Outcome listed = evoctl(evod_, "list");
+  EXPECT_EQ(listed.output.find("job-"), std::string::npos) << listed.output;
+}
+
 TEST_F(EvoctlEvod, PauseResumeAndCancelChangeTheState) {
   const Outcome submitted =
       evoctl(evod_, "submit -q --task rastrigin --dimensions 20000 --population 31 --generations 5000 --threads 1");

@@ -77,7 +77,7 @@ TEST(JobFile, AnUnknownFieldIsAnErrorThatNamesIt) {
 
 TEST(JobFile, ARobotPathIsReadIntoRobotFileRelativeToTheJobFile) {
   const TempDir dir;
-  const std::string robot_text = "# a robot\nbody torso box 0.2 0.2 0.2\n";
+  const std::string robot_text(*builtin_robot_text("quadruped"));
   dir.write("robots/mine.robot", robot_text);
   const std::string job = dir.write("job.json", R"({"task": "walk", "walk": {"robot": "robots/mine.robot"}})");
   const auto spec = load_job_file(job);
@@ -228,6 +228,22 @@ TEST(Flags, AFlagOverridesAPresetFieldAndLeavesTheOthers) {
   EXPECT_EQ(spec->labels().at("run"), "a=b");  // split at the first '='
 }
 
+// The --task and --strategy of a job that reads the field (unread_field), to give before its flag: none where
+// the default job reads it.
+std::string flags_of_a_job_that_reads(const SpecField& f) {
+  if (!unread_field(v1::JobSpec(), f.path)) return "";
+  for (const char* task : {"sphere", "goal"}) {
+    for (const char* strategy : {"ga", "openai-es", "pgpe"}) {
+      v1::JobSpec s;
+      s.set_task(task);
+      s.mutable_es()->set_strategy(strategy);
+      if (!unread_field(s, f.path)) return std::string("--task ") + task + " --strategy " + strategy + " ";
+    }
+  }
+  ADD_FAILURE() << "no job reads " << f.path;
+  return "";
+}
+
 TEST(Flags, EveryRuledFieldWithAFlagSetsItsField) {
   for (const SpecField& f : spec_fields()) {
     if (f.rule->flag().empty()) continue;
@@ -241,7 +257,7 @@ TEST(Flags, EveryRuledFieldWithAFlagSetsItsField) {
       value = "true";
     else if (f.rule->has_max() && f.rule->max() < 1)
       value = "0.01";
-    const auto spec = submitted("", "", "--" + f.rule->flag() + " " + value);
+    const auto spec = submitted("", "", flags_of_a_job_that_reads(f) + "--" + f.rule->flag() + " " + value);
     ASSERT_TRUE(spec) << f.path << ": " << spec.status().message();
     EXPECT_TRUE(is_set(*spec, f)) << f.path;
     EXPECT_EQ(value_text(*spec, f),
@@ -285,6 +301,7 @@ TEST(Flags, TheHelpShowsEachFieldsDefaultAndLimit) {
   EXPECT_NE(help.find("--population INT"), std::string::npos) << help;
   EXPECT_NE(help.find("ga: mu, parents kept each generation; openai-es, pgpe: samples each generation (even). Default 100; in [2, 16777216]"), std::string::npos) << help;
   EXPECT_NE(help.find("--shaping {minmax,rank}"), std::string::npos) << help;
+  EXPECT_NE(help.find("--normalize-observations {true,false}"), std::string::npos) << help;
   EXPECT_NE(help.find("simulated seconds per episode. Default 10; in (0, 3600] s"), std::string::npos) << help;
   EXPECT_NE(help.find("upper gene bound (unset: the task's box). Finite and in [-1e18, 1e18]"), std::string::npos)
       << help;
@@ -292,10 +309,11 @@ TEST(Flags, TheHelpShowsEachFieldsDefaultAndLimit) {
 
 TEST(Flags, TheRobotFlagReadsAPathAndReplacesTheOtherField) {
   const TempDir dir;
-  const std::string robot = dir.write("crab.robot", "crab text");
+  const std::string robot_text(*builtin_robot_text("quadruped"));
+  const std::string robot = dir.write("crab.robot", robot_text);
   const auto from_file = submitted("", "humanoid-walk", "--robot " + robot);
   ASSERT_TRUE(from_file) << from_file.status().message();
-  EXPECT_EQ(from_file->walk().robot_file(), "crab text");
+  EXPECT_EQ(from_file->walk().robot_file(), robot_text);
   EXPECT_FALSE(from_file->walk().has_robot());
 
   // a job file's robot file, overridden by a built-in name
@@ -304,6 +322,103 @@ TEST(Flags, TheRobotFlagReadsAPathAndReplacesTheOtherField) {
   ASSERT_TRUE(named) << named.status().message();
   EXPECT_EQ(named->walk().robot(), "quadruped");
   EXPECT_FALSE(named->walk().has_robot_file());
+}
+
+TEST(Flags, ARobotFileErrorNamesTheFileAndItsLine) {
+  const TempDir dir;
+  // line 3 is a body without its shape
+  const std::string text = "robot broken\nbody torso box 0.2 0.2 0.2 mass 1 at 0 0 1\nbody leg\n";
+  const std::string robot = dir.write("robots/broken.robot", text);
+  const auto flag = submitted("", "", "--task walk --robot " + robot);
+  ASSERT_FALSE(flag);
+  EXPECT_EQ(exit_code(flag.status()), kExitUsage);
+  EXPECT_EQ(flag.status().message().rfind(robot + ":3: ", 0), 0u) << flag.status().message();
+  EXPECT_EQ(flag.status().message().find("walk.robot_file"), std::string::npos) << flag.status().message();
+  // in a job file, the path it gives, against its directory
+  const std::string job = dir.write("job.json", R"({"task": "walk", "walk": {"robot": "robots/broken.robot"}})");
+  const auto file = submitted(job, "", "");
+  ASSERT_FALSE(file);
+  EXPECT_EQ(exit_code(file.status()), kExitUsage);
+  EXPECT_NE(file.status().message().find("job file " + job + ": walk.robot: " + robot + ":3: "), std::string::npos)
+      << file.status().message();
+}
+
+// A flag that the job would not read is refused before anything is read or sent, naming the flag, its field,
+// the jobs that read it and the job's own task or strategy.
+TEST(Flags, AFlagTheJobWouldNotReadIsRefusedNamingItAndWhy) {
+  const std::pair<std::string, std::string> cases[] = {
+      // the robot file is not read: it does not exist
+      {"--task sphere --robot nowhere/biped.robot",
+       "--robot sets walk.robot_file, which applies to task \"walk\" or \"goal\" only, and this job's is \"sphere\""},
+      {"--robot quadruped",
+       "--robot sets walk.robot, which applies to task \"walk\" or \"goal\" only, and this job's is \"sphere\" (the "
+       "default)"},
+      {"--hidden 8 --generations 5",
+       "--hidden sets walk.hidden, which applies to task \"walk\" or \"goal\" only, and this job's is \"sphere\" "
+       "(the default)"},
+      {"--task rastrigin --dt 0.01",
+       "--dt sets physics.dt, which applies to task \"walk\" or \"goal\" only, and this job's is \"rastrigin\""},
+      {"--task walk --goal-trials 3",
+       "--goal-trials sets goal.trials, which applies to task \"goal\" only, and this job's is \"walk\""},
+      {"--task goal --dimensions 10",
+       "--dimensions sets dimensions, which applies to task \"sphere\", \"rastrigin\", \"rosenbrock\" or \"ackley\" "
+       "only, and this job's is \"goal\""},
+      {"--openai-sigma 0.1",
+       "--openai-sigma sets es.openai.sigma, which applies to es.strategy \"openai-es\" only, and this job's is \"ga\" "
+       "(the default)"},
+      {"--strategy pgpe --mutation-rate 0.1",
+       "--mutation-rate sets es.mutation_rate, which applies to es.strategy \"ga\" only, and this job's is \"pgpe\""},
+      {"--strategy openai-es --pgpe-momentum 0.5",
+       "--pgpe-momentum sets es.pgpe.momentum, which applies to es.strategy \"pgpe\" only, and this job's is "
+       "\"openai-es\""},
+  };
+  for (const auto& [flags, said] : cases) {
+    const auto spec = submitted("", "", flags);
+    ASSERT_FALSE(spec) << flags;
+    EXPECT_EQ(exit_code(spec.status()), kExitUsage) << flags;
+    EXPECT_EQ(spec.status().message(), said) << flags;
+  }
+  // the same flags where the job reads them
+  const auto read = submitted("", "",
+                              "--task goal --robot quadruped --hidden 8 --dt 0.01 --goal-trials 3 --strategy pgpe "
+                              "--pgpe-momentum 0.5");
+  ASSERT_TRUE(read) << read.status().message();
+  EXPECT_TRUE(compile_job(*read)) << compile_job(*read).status().message();
+}
+
+// A flag that changes the task or the strategy of a preset or a job file is refused, naming the flag and the
+// preset or file, where a field that they set would go unread; where every field is still read, it is taken.
+TEST(Flags, ATaskOrStrategyThatLeavesAFieldOfThePresetUnreadIsRefusedNamingBoth) {
+  const auto task = submitted("", "humanoid-walk", "--task sphere");
+  ASSERT_FALSE(task);
+  EXPECT_EQ(exit_code(task.status()), kExitUsage);
+  EXPECT_EQ(task.status().message().rfind("--task sphere does not fit the preset humanoid-walk, whose walk.", 0), 0u)
+      << task.status().message();
+  EXPECT_NE(task.status().message().find("applies to task \"walk\" or \"goal\" only, and this job's is \"sphere\""),
+            std::string::npos)
+      << task.status().message();
+  const auto strategy = submitted("", "humanoid-walk", "--strategy ga");
+  ASSERT_FALSE(strategy);
+  EXPECT_EQ(
+      strategy.status().message().rfind("--strategy ga does not fit the preset humanoid-walk, whose es.openai.", 0), 0u)
+      << strategy.status().message();
+
+  // a job file that sets a part its own task does not read
+  const TempDir dir;
+  const std::string job = dir.write("job.json", R"({"task": "sphere", "walk": {"hidden": 8}})");
+  const auto file = submitted(job, "", "--generations 5");
+  ASSERT_FALSE(file);
+  EXPECT_EQ(file.status().message(), "job file " + job +
+                                         ": walk.hidden = 8 applies to task \"walk\" or \"goal\" only, and this "
+                                         "job's is \"sphere\"");
+
+  // every field still read: another analytic task, the walk task on the sphere preset, the goal task on a walk
+  for (const auto& [preset_name, flags] : {std::pair{"sphere", "--task rastrigin"}, std::pair{"sphere", "--task walk"},
+                                           std::pair{"humanoid-walk", "--task goal"}}) {
+    const auto spec = submitted("", preset_name, flags);
+    ASSERT_TRUE(spec) << preset_name << " " << flags << ": " << spec.status().message();
+    EXPECT_TRUE(compile_job(*spec)) << preset_name << " " << flags << ": " << compile_job(*spec).status().message();
+  }
 }
 
 TEST(Flags, AJobFileAndAPresetTogetherAreAUsageError) {

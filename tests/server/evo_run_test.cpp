@@ -33,6 +33,12 @@ TEST(EvoRun, BadInputExitsWithStatus2NamingTheField) {
   const Outcome t = run_evo("--backend cpu --task nosuch");
   EXPECT_EQ(t.exit_code, 2);
   EXPECT_NE(t.output.find("task = \"nosuch\""), std::string::npos) << t.output;
+  // a flag that the job would not read
+  const Outcome unread = run_evo("--backend cpu --hidden 8");
+  EXPECT_EQ(unread.exit_code, 2);
+  EXPECT_NE(unread.output.find("--hidden sets walk.hidden, which applies to task \"walk\" or \"goal\" only"),
+            std::string::npos)
+      << unread.output;
 }
 
 // A flag no program knows, a flag without its value, an option out of its range: every evo binary exits with

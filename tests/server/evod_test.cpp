@@ -757,6 +757,12 @@ struct BadField {
   const char* limit;  // and the limit
 };
 
+// makes the spec a robot task's, which has no dimensions (its genome is the controller's)
+void robot_task(v1::JobSpec& s, const char* task) {
+  s.set_task(task);
+  s.clear_dimensions();
+}
+
 TEST_F(Evod, RefusesEveryInvalidFieldNamingItAndWritesNothing) {
   EvodProcess evod(state(), {});
   ASSERT_TRUE(evod.start());
@@ -788,22 +794,22 @@ TEST_F(Evod, RefusesEveryInvalidFieldNamingItAndWritesNothing) {
       {"threads", [](v1::JobSpec& s) { s.set_threads(5000); }, "threads = 5000", "[0, 1024]"},
       {"name", [](v1::JobSpec& s) { s.set_name(std::string(200, 'x')); }, "name has 200 bytes", "at most 128"},
       {"label", [](v1::JobSpec& s) { (*s.mutable_labels())["Bad Key"] = "v"; }, "labels key \"Bad Key\"", "a-z"},
-      {"robot", [](v1::JobSpec& s) { s.set_task("walk"), s.mutable_walk()->set_robot("/etc/passwd"); },
+      {"robot", [](v1::JobSpec& s) { robot_task(s, "walk"), s.mutable_walk()->set_robot("/etc/passwd"); },
        "walk.robot = \"/etc/passwd\"", "walk.robot_file"},
-      {"robot_file", [](v1::JobSpec& s) { s.set_task("walk"), s.mutable_walk()->set_robot_file("body torso\n"); },
+      {"robot_file", [](v1::JobSpec& s) { robot_task(s, "walk"), s.mutable_walk()->set_robot_file("body torso\n"); },
        "walk.robot_file:", ""},
-      {"hidden", [](v1::JobSpec& s) { s.set_task("walk"), s.mutable_walk()->set_hidden(0); }, "walk.hidden = 0",
+      {"hidden", [](v1::JobSpec& s) { robot_task(s, "walk"), s.mutable_walk()->set_hidden(0); }, "walk.hidden = 0",
        "[1, 8192]"},
-      {"episode", [](v1::JobSpec& s) { s.set_task("walk"), s.mutable_walk()->set_seconds(-1.0f); }, "walk.seconds = -1",
-       "(0, 3600]"},
-      {"control", [](v1::JobSpec& s) { s.set_task("walk"), s.mutable_walk()->set_control_every(0); },
+      {"episode", [](v1::JobSpec& s) { robot_task(s, "walk"), s.mutable_walk()->set_seconds(-1.0f); },
+       "walk.seconds = -1", "(0, 3600]"},
+      {"control", [](v1::JobSpec& s) { robot_task(s, "walk"), s.mutable_walk()->set_control_every(0); },
        "walk.control_every = 0", "[1, 1000]"},
-      {"fall", [](v1::JobSpec& s) { s.set_task("walk"), s.mutable_walk()->set_fall_height_fraction(1.0f); },
+      {"fall", [](v1::JobSpec& s) { robot_task(s, "walk"), s.mutable_walk()->set_fall_height_fraction(1.0f); },
        "walk.fall_height_fraction = 1", "[0, 1)"},
-      {"placement", [](v1::JobSpec& s) { s.set_task("walk"), s.mutable_walk()->set_placement("fpga"); },
+      {"placement", [](v1::JobSpec& s) { robot_task(s, "walk"), s.mutable_walk()->set_placement("fpga"); },
        "walk.placement = \"fpga\"", "auto, cpu, gpu"},
-      {"goal_trials", [](v1::JobSpec& s) { s.set_task("goal"), s.mutable_goal()->set_trials(65); }, "goal.trials = 65",
-       "[1, 64]"},
+      {"goal_trials", [](v1::JobSpec& s) { robot_task(s, "goal"), s.mutable_goal()->set_trials(65); },
+       "goal.trials = 65", "[1, 64]"},
   };
   for (const BadField& c : cases) {
     v1::JobSpec spec = analytic_spec("sphere", 4, 4, 2, 1);
@@ -816,7 +822,7 @@ TEST_F(Evod, RefusesEveryInvalidFieldNamingItAndWritesNothing) {
   }
   // what this server cannot run is refused as a precondition, not as a bad value
   v1::JobSpec gpu_controllers = analytic_spec("sphere", 4, 4, 2, 1);
-  gpu_controllers.set_task("walk");
+  robot_task(gpu_controllers, "walk");
   gpu_controllers.set_backend("cpu");
   gpu_controllers.mutable_walk()->set_placement("gpu");
   v1::Job refused;
