@@ -296,27 +296,66 @@ int main(int argc, char** argv) {
   }
 
   // history
+  std::vector<std::string> history_jobs;
   bool csv = false;
   {
-    CLI::App* sub = app.add_subcommand("history", "a job's stored generation reports, as a table or CSV");
+    CLI::App* sub = app.add_subcommand(
+        "history", "jobs' stored generation reports, as a table or CSV (with several jobs, a job column first)");
     add_common(sub, common);
-    sub->add_option("JOB", job_id, "job id")->required();
+    sub->add_option("JOB", history_jobs, "job ids")->required();
     sub->add_flag("--csv", csv, "CSV with a header row of GenerationReport's field names (every field)");
     sub->add_option("--from", from_generation, "first generation")->check(CLI::NonNegativeNumber);
     sub->callback([&] {
       command = [&] {
         Client client = connect_to(common);
-        v1::GetHistoryResponse history;
-        if (grpc::Status s = client.get_history(job_id, from_generation, &history); !s.ok()) return fail(s, client);
-        if (common.json) {
-          print_json(history);
+        // every job's history before anything is printed
+        std::vector<evo::client::JobHistory> histories;
+        for (const std::string& id : history_jobs) {
+          evo::client::JobHistory& h = histories.emplace_back(evo::client::JobHistory{id, {}});
+          if (grpc::Status s = client.get_history(id, from_generation, &h.history); !s.ok()) return fail(s, client);
+        }
+        if (!common.json) {
+          std::printf("%s", evo::client::history_text(histories, csv).c_str());
+        } else if (histories.size() == 1) {
+          print_json(histories.front().history);
+        } else {
+          for (const auto& h : histories)
+            fmt::print("{{\"job\":\"{}\",\"history\":{}}}\n", h.id, evo::client::to_json(h.history));
+        }
+        return evo::client::kExitOk;
+      };
+    });
+  }
+
+  // compare
+  std::vector<std::string> compare_jobs;
+  {
+    CLI::App* sub =
+        app.add_subcommand("compare", "jobs side by side: the spec fields in which they differ, and their results");
+    add_common(sub, common);
+    sub->add_option("JOB", compare_jobs, "two job ids or more")->required()->expected(2, -1);
+    sub->callback([&] {
+      command = [&] {
+        Client client = connect_to(common);
+        std::vector<evo::client::JobResult> results;
+        for (const std::string& id : compare_jobs) {
+          evo::client::JobResult r;
+          if (grpc::Status s = client.get_job(id, &r.job); !s.ok()) return fail(s, client);
+          // the last generation's report: its falls
+          if (r.job.generation() >= 0) {
+            v1::GetHistoryResponse last;
+            if (grpc::Status s = client.get_history(id, r.job.generation(), &last); !s.ok()) return fail(s, client);
+            if (!last.reports().empty()) r.last_report = last.reports(last.reports_size() - 1);
+          }
+          results.push_back(std::move(r));
+        }
+        if (!common.json) {
+          std::printf("%s", evo::client::compare_text(results).c_str());
           return evo::client::kExitOk;
         }
-        std::printf("%s\n",
-                    csv ? evo::client::history_csv_header().c_str() : evo::client::history_table_header().c_str());
-        for (const auto& r : history.reports())
-          std::printf("%s\n",
-                      csv ? evo::client::history_csv_row(r).c_str() : evo::client::history_table_row(r).c_str());
+        for (const auto& r : results)
+          fmt::print("{{\"job\":{},\"last_report\":{}}}\n", evo::client::to_json(r.job),
+                     r.last_report ? evo::client::to_json(*r.last_report) : "null");
         return evo::client::kExitOk;
       };
     });

@@ -1,6 +1,7 @@
 #include "format.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <google/protobuf/descriptor.h>
 
@@ -8,8 +9,10 @@
 #include <charconv>
 #include <cmath>
 #include <ctime>
+#include <functional>
 #include <vector>
 
+#include "evo/sha256.hpp"
 #include "evo/spec_rules.hpp"
 #include "evo_client.hpp"
 
@@ -65,6 +68,30 @@ v1::JobSpec with_defaults(v1::JobSpec spec) {
 std::string gen_budget(const v1::Job& job) {
   const std::string done = job.generation() < 0 ? "-" : std::to_string(job.generation());
   return done + "/" + std::to_string(job.generations_budget());
+}
+
+// a spec's labels, "k=v, k2=v2" in key order (a map's order is unspecified); empty when it has none
+std::string labels_text(const v1::JobSpec& spec) {
+  std::vector<std::string> labels;
+  for (const auto& [k, v] : spec.labels()) labels.push_back(k + "=" + v);
+  std::sort(labels.begin(), labels.end());
+  return fmt::format("{}", fmt::join(labels, ", "));
+}
+
+// a robot task's episodes that ended by a fall, of those simulated in the report's generation: "7/129"; "-" for
+// the analytic tasks, which simulate none
+std::string falls_text(const v1::GenerationReport& r) {
+  return r.episodes() > 0 ? fmt::format("{}/{}", r.falls(), r.episodes()) : "-";
+}
+
+// a spec field's value in a table: "-" when unset, a robot file by its size and the start of its SHA-256
+std::string field_cell(const v1::JobSpec& spec, const SpecField& f) {
+  if (!is_set(spec, f)) return "-";
+  if (f.path == "walk.robot_file") {
+    const std::string& text = spec.walk().robot_file();
+    return fmt::format("file, {}, sha256 {}", format_bytes(text.size()), sha256_hex(text).substr(0, 12));
+  }
+  return value_text(spec, f);
 }
 
 }  // namespace
@@ -167,15 +194,7 @@ std::string format_job(const v1::Job& job, double now) {
   KeyValues items;
   items.add("id", job.id());
   if (!job.spec().name().empty()) items.add("name", job.spec().name());
-  if (!job.spec().labels().empty()) {
-    // map order is unspecified: sort the labels for a stable display
-    std::vector<std::string> labels;
-    for (const auto& [k, v] : job.spec().labels()) labels.push_back(k + "=" + v);
-    std::sort(labels.begin(), labels.end());
-    std::string joined;
-    for (const auto& l : labels) joined += (joined.empty() ? "" : ", ") + l;
-    items.add("labels", joined);
-  }
+  if (!job.spec().labels().empty()) items.add("labels", labels_text(job.spec()));
   items.add("state", state_name(job.state()) + (job.message().empty() ? "" : ": " + job.message()));
   std::string generation = gen_budget(job);
   if (job.generations_budget() > 0 && job.generation() >= 0)
@@ -249,11 +268,25 @@ std::string history_table_header() {
 }
 
 std::string history_table_row(const v1::GenerationReport& r) {
-  // robot tasks: the episodes that ended by a fall, of those simulated ("-" for the analytic tasks)
-  const std::string falls = r.episodes() > 0 ? fmt::format("{}/{}", r.falls(), r.episodes()) : "-";
   return fmt::format("{:10} {:12} {:12.6g} {:12.6g} {:12.6g} {:12.6g} {:12.6g} {:7} {:9.2f} {:9.4g} {:9.4g} {:>11}",
                      r.generation(), r.evaluations(), r.best_ever(), r.max(), r.mean(), r.std(), r.min(), r.finite(),
-                     r.elapsed_seconds(), r.es_seconds(), r.evaluation_seconds(), falls);
+                     r.elapsed_seconds(), r.es_seconds(), r.evaluation_seconds(), falls_text(r));
+}
+
+std::string history_text(const std::vector<JobHistory>& jobs, bool csv) {
+  std::size_t id_width = std::string_view("job").size();
+  for (const JobHistory& j : jobs) id_width = std::max(id_width, j.id.size());
+  // the cell of the job column before a row, where there is one
+  const auto job_cell = [&](std::string_view id) {
+    if (jobs.size() < 2) return std::string();
+    return csv ? fmt::format("{},", id) : fmt::format("{:<{}} ", id, id_width);
+  };
+  std::string out = job_cell("job") + (csv ? history_csv_header() : history_table_header()) + "\n";
+  for (const JobHistory& j : jobs) {
+    for (const v1::GenerationReport& r : j.history.reports())
+      out += job_cell(j.id) + (csv ? history_csv_row(r) : history_table_row(r)) + "\n";
+  }
+  return out;
 }
 
 std::string history_csv_header() {
@@ -298,6 +331,50 @@ std::string history_csv_row(const v1::GenerationReport& report) {
     }
   }
   return line;
+}
+
+std::string compare_text(const std::vector<JobResult>& jobs) {
+  std::vector<std::string> ids;
+  for (const JobResult& j : jobs) ids.push_back(j.job.id());
+  // a row per item: its name, then one cell per job
+  const auto row = [&](std::string name, const auto& cell) {
+    std::vector<std::string> cells{std::move(name)};
+    for (const JobResult& j : jobs) cells.push_back(cell(j));
+    return cells;
+  };
+  const auto differs = [](const std::vector<std::string>& cells) {
+    return std::adjacent_find(cells.begin() + 1, cells.end(), std::not_equal_to<>()) != cells.end();
+  };
+
+  std::vector<std::vector<std::string>> fields{row("FIELD", [](const JobResult& j) { return j.job.id(); })};
+  for (const SpecField& f : spec_fields()) {
+    auto cells = row(f.path, [&](const JobResult& j) { return field_cell(j.job.spec(), f); });
+    if (differs(cells)) fields.push_back(std::move(cells));
+  }
+  auto labels = row("labels", [](const JobResult& j) {
+    const std::string text = labels_text(j.job.spec());
+    return text.empty() ? std::string("-") : text;
+  });
+  if (differs(labels)) fields.push_back(std::move(labels));
+
+  std::vector<std::vector<std::string>> results{
+      row("RESULT", [](const JobResult& j) { return j.job.id(); }),
+      row("state", [](const JobResult& j) { return state_name(j.job.state()); }),
+      row("generation", [](const JobResult& j) { return gen_budget(j.job); }),
+      row("best fitness", [](const JobResult& j) { return format_fitness(j.job.best_fitness()); }),
+      row("best generation",
+          [](const JobResult& j) {
+            return std::isnan(j.job.best_fitness()) ? std::string("-") : std::to_string(j.job.best_generation());
+          }),
+      row("evaluations", [](const JobResult& j) { return std::to_string(j.job.evaluations()); }),
+      row("running time", [](const JobResult& j) { return format_duration(j.job.running_seconds()); })};
+  const auto falls = row("falls (last generation)",
+                         [](const JobResult& j) { return j.last_report ? falls_text(*j.last_report) : "-"; });
+  if (std::any_of(falls.begin() + 1, falls.end(), [](const std::string& c) { return c != "-"; }))
+    results.push_back(falls);
+
+  const std::string differences = fields.size() > 1 ? table(fields) : "no field of the specs differs\n";
+  return differences + "\n" + table(results);
 }
 
 std::string state_change_text(const v1::Job& job, std::optional<v1::JobState> previous) {

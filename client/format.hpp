@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "evo/progress.hpp"
 #include "evo/v1/evo.pb.h"
@@ -52,6 +53,17 @@ std::string jobs_table(const google::protobuf::RepeatedPtrField<v1::Job>& jobs, 
 // What a server is and holds, one "key: value" line per item (`evoctl info`).
 std::string format_server_info(const v1::ServerInfo& info, const std::string& address, double now);
 
+// One job's stored generation reports, as GetHistory returns them.
+struct JobHistory {
+  std::string id;
+  v1::GetHistoryResponse history;
+};
+
+// `evoctl history`: the aligned table (history_table_header/_row) or the CSV (history_csv_header/_row) of one
+// job or several: one header, then each job's rows in turn. With several jobs each row starts with its job's id,
+// in a first column `job`, as grep names the file of each line when it searches several.
+std::string history_text(const std::vector<JobHistory>& jobs, bool csv);
+
 // The aligned history table: a header, and one row per report (no trailing newlines).
 std::string history_table_header();
 std::string history_table_row(const v1::GenerationReport& report);
@@ -60,6 +72,18 @@ std::string history_table_row(const v1::GenerationReport& report);
 // every field; floating-point values with the fewest digits that read back the same bits.
 std::string history_csv_header();
 std::string history_csv_row(const v1::GenerationReport& report);
+
+// A job as `evoctl compare` shows it: its record and the report of its last generation, if it has run one.
+struct JobResult {
+  v1::Job job;
+  std::optional<v1::GenerationReport> last_report;
+};
+
+// `evoctl compare`: a table of the spec fields in which the jobs differ (one row per field, one column per job;
+// "-" where a job leaves the field unset, a robot file by its size and SHA-256), then their results side by side:
+// state, generation, best fitness, the generation that bred it, evaluations, running time, and where a job runs
+// robots the falls of its last generation.
+std::string compare_text(const std::vector<JobResult>& jobs);
 
 // The line `evoctl watch` prints when a job's state is new to it: "job-000001 running", "job-000001
 // resumed" (running again after a pause), "job-000001 queued: waiting for a run slot"; empty when the

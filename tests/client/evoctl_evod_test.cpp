@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <string>
+#include <vector>
 
 #include "evo/champion.hpp"
 #include "evo_client.hpp"
@@ -114,6 +115,44 @@ TEST_F(EvoctlEvod, ARobotFileErrorOrAnUnreadFlagIsRefusedBeforeAnythingIsSubmitt
       << unread.output;
   const Outcome listed = evoctl(evod_, "list");
   EXPECT_EQ(listed.output.find("job-"), std::string::npos) << listed.output;
+}
+
+TEST_F(EvoctlEvod, CompareAndHistoryOfSeveralJobs) {
+  std::vector<std::string> ids;
+  for (const std::string population : {"12", "16"}) {
+    const Outcome submitted =
+        evoctl(evod_, "submit -q --preset sphere --generations 3 --seed 3 --population " + population);
+    ASSERT_EQ(submitted.exit_code, 0) << submitted.output;
+    ids.push_back(trimmed(submitted.output));
+    ASSERT_EQ(evoctl(evod_, "watch " + ids.back()).exit_code, 0);
+  }
+  // the one field that differs, and the results side by side
+  const Outcome compared = evoctl(evod_, "compare " + ids[0] + " " + ids[1]);
+  ASSERT_EQ(compared.exit_code, 0) << compared.output;
+  EXPECT_NE(compared.output.find("FIELD          " + ids[0] + "  " + ids[1] + "\nes.population  12          16\n"),
+            std::string::npos)
+      << compared.output;
+  EXPECT_EQ(compared.output.find("\nseed"), std::string::npos) << compared.output;
+  EXPECT_NE(compared.output.find("\nstate            succeeded   succeeded\n"), std::string::npos) << compared.output;
+  EXPECT_NE(compared.output.find("\ngeneration       3/3         3/3\n"), std::string::npos) << compared.output;
+
+  // one CSV of both histories: one header, then each job's generations 0..3, the job first
+  const Outcome csv = evoctl(evod_, "history " + ids[0] + " " + ids[1] + " --csv");
+  ASSERT_EQ(csv.exit_code, 0) << csv.output;
+  std::vector<std::string> lines;
+  for (std::size_t at = 0, end; (end = csv.output.find('\n', at)) != std::string::npos; at = end + 1)
+    lines.push_back(csv.output.substr(at, end - at));
+  ASSERT_EQ(lines.size(), 1u + 2 * 4) << csv.output;
+  EXPECT_EQ(lines[0].rfind("job,generation,", 0), 0u) << lines[0];
+  for (int i = 0; i < 8; ++i) {
+    EXPECT_EQ(lines[1 + i].rfind(ids[i / 4] + "," + std::to_string(i % 4) + ",", 0), 0u) << lines[1 + i];
+  }
+
+  // a job that is not there: nothing printed, exit 3; compare needs two jobs
+  const Outcome missing = evoctl(evod_, "history " + ids[0] + " job-999999 --csv");
+  EXPECT_EQ(missing.exit_code, client::kExitNotFound) << missing.output;
+  EXPECT_EQ(missing.output.find("generation"), std::string::npos) << missing.output;
+  EXPECT_EQ(evoctl(evod_, "compare " + ids[0]).exit_code, client::kExitUsage);
 }
 
 TEST_F(EvoctlEvod, PauseResumeAndCancelChangeTheState) {

@@ -589,6 +589,125 @@ TEST(History, TableRowsLineUpWithTheHeader) {
   EXPECT_EQ(walk.substr(column_end("falls") - 5, 5), "7/129") << walk;
 }
 
+// reports of generations first..last, each with its generation and its evaluations
+v1::GetHistoryResponse reports(int first, int last) {
+  v1::GetHistoryResponse h;
+  for (int g = first; g <= last; ++g) {
+    v1::GenerationReport& r = *h.add_reports();
+    r.set_generation(g);
+    r.set_evaluations(100 * (g + 1));
+  }
+  return h;
+}
+
+TEST(History, SeveralJobsShareOneHeaderAndEachRowStartsWithItsJob) {
+  const std::vector<JobHistory> jobs = {{"job-000001", reports(0, 1)}, {"job-000012", reports(5, 5)}};
+  const auto csv = split(history_text(jobs, true), '\n');
+  ASSERT_EQ(csv.size(), 4u);
+  EXPECT_EQ(csv[0], "job," + history_csv_header());
+  const std::vector<std::pair<std::string, std::string>> rows = {
+      {"job-000001", "0,100,"}, {"job-000001", "1,200,"}, {"job-000012", "5,600,"}};
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_EQ(csv[i + 1].rfind(rows[i].first + "," + rows[i].second, 0), 0u) << csv[i + 1];
+    EXPECT_EQ(split(csv[i + 1], ',').size(), split(csv[0], ',').size()) << csv[i + 1];
+  }
+  // the table: the job column first, every row as long as the header
+  const auto table = split(history_text(jobs, false), '\n');
+  ASSERT_EQ(table.size(), 4u);
+  EXPECT_EQ(table[0].rfind("job ", 0), 0u) << table[0];
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_EQ(table[i + 1].rfind(rows[i].first + " ", 0), 0u) << table[i + 1];
+    EXPECT_EQ(table[i + 1].size(), table[0].size()) << table[i + 1];
+  }
+  // one job: no job column, as before
+  const auto one = split(history_text({jobs[0]}, true), '\n');
+  ASSERT_EQ(one.size(), 3u);
+  EXPECT_EQ(one[0], history_csv_header());
+  EXPECT_EQ(one[1].rfind("0,100,", 0), 0u) << one[1];
+}
+
+// --- compare ---
+
+// the cells of the table row that starts with `name` (cells are two or more spaces apart), or none
+std::vector<std::string> row_of(const std::string& table, const std::string& name) {
+  for (const std::string& line : split(table, '\n')) {
+    if (line.rfind(name + "  ", 0) != 0) continue;
+    std::vector<std::string> cells;
+    for (std::size_t at = 0; at < line.size();) {
+      const std::size_t end = line.find("  ", at);
+      cells.push_back(line.substr(at, end - at));
+      if (end == std::string::npos) break;
+      at = line.find_first_not_of(' ', end);
+    }
+    return cells;
+  }
+  return {};
+}
+
+TEST(Compare, TheFieldsThatDifferAndTheResultsSideBySide) {
+  JobResult sphere;
+  sphere.job.set_id("job-000001");
+  sphere.job.mutable_spec()->set_task("sphere");
+  sphere.job.mutable_spec()->set_dimensions(30);
+  sphere.job.mutable_spec()->set_seed(1);
+  sphere.job.mutable_spec()->mutable_es()->set_population(100);
+  (*sphere.job.mutable_spec()->mutable_labels())["team"] = "a";
+  sphere.job.set_state(v1::JOB_STATE_SUCCEEDED);
+  sphere.job.set_generation(200);
+  sphere.job.set_generations_budget(200);
+  sphere.job.set_best_fitness(-4.08583f);
+  sphere.job.set_best_generation(198);
+  sphere.job.set_evaluations(20100);
+  sphere.job.set_running_seconds(75);
+  JobResult other = sphere;
+  other.job.set_id("job-000002");
+  other.job.mutable_spec()->mutable_es()->set_population(50);
+  (*other.job.mutable_spec()->mutable_labels())["team"] = "b";
+  other.job.set_state(v1::JOB_STATE_RUNNING);
+  other.job.set_generation(57);
+  other.job.set_best_fitness(std::numeric_limits<double>::quiet_NaN());
+
+  const std::string text = compare_text({sphere, other});
+  using Cells = std::vector<std::string>;
+  EXPECT_EQ(row_of(text, "FIELD"), (Cells{"FIELD", "job-000001", "job-000002"})) << text;
+  EXPECT_EQ(row_of(text, "es.population"), (Cells{"es.population", "100", "50"})) << text;
+  EXPECT_EQ(row_of(text, "labels"), (Cells{"labels", "team=a", "team=b"})) << text;
+  for (const std::string same : {"task", "dimensions", "seed", "walk.hidden"}) {
+    EXPECT_TRUE(row_of(text, same).empty()) << same << ": " << text;
+  }
+  EXPECT_EQ(row_of(text, "state"), (Cells{"state", "succeeded", "running"})) << text;
+  EXPECT_EQ(row_of(text, "generation"), (Cells{"generation", "200/200", "57/200"})) << text;
+  EXPECT_EQ(row_of(text, "best fitness"), (Cells{"best fitness", "-4.08583", "-"})) << text;
+  EXPECT_EQ(row_of(text, "best generation"), (Cells{"best generation", "198", "-"})) << text;
+  EXPECT_EQ(row_of(text, "evaluations"), (Cells{"evaluations", "20100", "20100"})) << text;
+  EXPECT_EQ(row_of(text, "running time"), (Cells{"running time", "1m15s", "1m15s"})) << text;
+  EXPECT_TRUE(row_of(text, "falls (last generation)").empty()) << text;  // no robot job
+
+  // a robot job: its walk fields against the sphere's unset ones, two robot files apart, its last falls
+  JobResult walker = other;
+  walker.job.set_id("job-000003");
+  walker.job.mutable_spec()->set_task("walk");
+  walker.job.mutable_spec()->clear_dimensions();
+  walker.job.mutable_spec()->mutable_walk()->set_hidden(16);
+  walker.job.mutable_spec()->mutable_walk()->set_robot_file("robot a\n");
+  JobResult twin = walker;
+  twin.job.set_id("job-000004");
+  twin.job.mutable_spec()->mutable_walk()->set_robot_file("robot b\n");
+  walker.last_report.emplace().set_episodes(129);
+  walker.last_report->set_falls(7);
+  const std::string robots = compare_text({sphere, walker, twin});
+  EXPECT_EQ(row_of(robots, "walk.hidden"), (Cells{"walk.hidden", "-", "16", "16"})) << robots;
+  const Cells files = row_of(robots, "walk.robot_file");
+  ASSERT_EQ(files.size(), 4u) << robots;
+  EXPECT_EQ(files[1], "-");
+  EXPECT_EQ(files[2].rfind("file, 8 B, sha256 ", 0), 0u) << files[2];
+  EXPECT_NE(files[2], files[3]);
+  EXPECT_EQ(row_of(robots, "falls (last generation)"), (Cells{"falls (last generation)", "-", "7/129", "-"})) << robots;
+
+  // the same specs: no field differs
+  EXPECT_EQ(compare_text({sphere, sphere}).rfind("no field of the specs differs\n", 0), 0u);
+}
+
 // --- progress ---
 
 TEST(Progress, HalfTheBudgetShowsFiftyPercentAndItsEta) {
