@@ -62,6 +62,10 @@ int fail(const evo::Status& s) {
   return evo::client::exit_code(s);
 }
 
+// a generation number's check, which --help leaves out (CLI11 would show "INT:NONNEGATIVE"): no generation is
+// negative
+const CLI::Validator kGenerationNumber = CLI::NonNegativeNumber.description("");
+
 // binds an option to a std::optional, which stays empty unless the user gives the option
 template <class T>
 CLI::Option* add_optional(CLI::App* app, const std::string& name, std::optional<T>& target, const std::string& help) {
@@ -278,7 +282,7 @@ int main(int argc, char** argv) {
     auto* from = sub->add_option("--from", from_generation,
                                  "first generation report to show (0: the whole history; default: from the job's "
                                  "current generation)")
-                     ->check(CLI::NonNegativeNumber);
+                     ->check(kGenerationNumber);
     sub->add_option("--every", every, "off a terminal: a progress line every N generations")->capture_default_str();
     sub->callback([&, from] {
       command = [&, from] {
@@ -304,7 +308,7 @@ int main(int argc, char** argv) {
     add_common(sub, common);
     sub->add_option("JOB", history_jobs, "job ids")->required();
     sub->add_flag("--csv", csv, "CSV with a header row of GenerationReport's field names (every field)");
-    sub->add_option("--from", from_generation, "first generation")->check(CLI::NonNegativeNumber);
+    sub->add_option("--from", from_generation, "first generation")->check(kGenerationNumber);
     sub->callback([&] {
       command = [&] {
         Client client = connect_to(common);
@@ -389,7 +393,7 @@ int main(int argc, char** argv) {
     sub->add_option("JOB", job_id, "job id")->required();
     sub->add_option("-o,--output", output_path, "file to write (default: JOB.champion.json)");
     add_optional(sub, "--generation", champion_generation, "the champion as of this generation (default: latest)")
-        ->check(CLI::NonNegativeNumber);
+        ->check(kGenerationNumber);
     sub->callback([&] {
       command = [&] {
         const std::string path = output_path.empty() ? job_id + ".champion.json" : output_path;
@@ -481,9 +485,10 @@ int main(int argc, char** argv) {
     add_common(sub, common);
     sub->add_option("--listen", listen_address, "host:port to serve the page on (port 0: any free port)")
         ->capture_default_str();
-    sub->add_option("--max-connections", max_connections, "requests served at once, open pages' live streams included")
+    sub->add_option("--max-connections", max_connections,
+                    "requests served at once, open pages' live streams included; in [4, 65536]")
         ->capture_default_str()
-        ->check(CLI::Range(4, 65536));
+        ->check(CLI::Range(4, 65536).description(""));
     sub->callback([&] {
       command = [&] {
         auto options = evo::dashboard::parse_listen(listen_address);

@@ -58,6 +58,25 @@ TEST(EvoRun, EveryBinaryExitsWithStatus2OnABadCommandLine) {
   EXPECT_EQ(value.exit_code, 2) << value.output;
 }
 
+// --help reads for people: each option's argument by its type name, its limits in words, no CLI11 validator
+// names ("INT:NONNEGATIVE", "INT:INT in [4 - 65536]")
+TEST(EvoRun, HelpShowsNoParserInternals) {
+  const std::string evoctl = EVOCTL_PATH;
+  for (const std::string& command :
+       {std::string(EVO_RUN_PATH) + " --help", evoctl + " submit --help", evoctl + " watch --help",
+        evoctl + " history --help", evoctl + " champion --help", evoctl + " dashboard --help"}) {
+    const Outcome help = testing::run_command(command);
+    ASSERT_EQ(help.exit_code, 0) << command << ": " << help.output;
+    for (const char* internal : {"INT:", "NUMBER:", "TEXT:", "FLOAT:", "ENUM", "->"}) {
+      EXPECT_EQ(help.output.find(internal), std::string::npos) << command << " shows " << internal << ":\n"
+                                                               << help.output;
+    }
+  }
+  const Outcome dashboard = testing::run_command(evoctl + " dashboard --help");
+  EXPECT_NE(dashboard.output.find("--max-connections INT=256"), std::string::npos) << dashboard.output;
+  EXPECT_NE(dashboard.output.find("in [4, 65536]"), std::string::npos) << dashboard.output;
+}
+
 // A typo of a flag or a subcommand is named first, with the nearest name that exists, whatever CLI11 would
 // have complained of (here the "10" taken for a job file beside --preset).
 TEST(EvoRun, ATypoIsNamedWithTheNearestFlagOrCommand) {
