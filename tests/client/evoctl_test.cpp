@@ -77,7 +77,7 @@ TEST(JobFile, AnUnknownFieldIsAnErrorThatNamesIt) {
 
 TEST(JobFile, ARobotPathIsReadIntoRobotFileRelativeToTheJobFile) {
   const TempDir dir;
-  const std::string robot_text = "# a robot\nbody torso box 0.2 0.2 0.2\n";
+  const std::string robot_text(*builtin_robot_text("quadruped"));
   dir.write("robots/mine.robot", robot_text);
   const std::string job = dir.write("job.json", R"({"task": "walk", "walk": {"robot": "robots/mine.robot"}})");
   const auto spec = load_job_file(job);
@@ -228,6 +228,22 @@ TEST(Flags, AFlagOverridesAPresetFieldAndLeavesTheOthers) {
   EXPECT_EQ(spec->labels().at("run"), "a=b");  // split at the first '='
 }
 
+// The --task and --strategy of a job that reads the field (unread_field), to give before its flag: none where
+// the default job reads it.
+std::string flags_of_a_job_that_reads(const SpecField& f) {
+  if (!unread_field(v1::JobSpec(), f.path)) return "";
+  for (const char* task : {"sphere", "goal"}) {
+    for (const char* strategy : {"ga", "openai-es", "pgpe"}) {
+      v1::JobSpec s;
+      s.set_task(task);
+      s.mutable_es()->set_strategy(strategy);
+      if (!unread_field(s, f.path)) return std::string("--task ") + task + " --strategy " + strategy + " ";
+    }
+  }
+  ADD_FAILURE() << "no job reads " << f.path;
+  return "";
+}
+
 TEST(Flags, EveryRuledFieldWithAFlagSetsItsField) {
   for (const SpecField& f : spec_fields()) {
     if (f.rule->flag().empty()) continue;
@@ -241,7 +257,7 @@ TEST(Flags, EveryRuledFieldWithAFlagSetsItsField) {
       value = "true";
     else if (f.rule->has_max() && f.rule->max() < 1)
       value = "0.01";
-    const auto spec = submitted("", "", "--" + f.rule->flag() + " " + value);
+    const auto spec = submitted("", "", flags_of_a_job_that_reads(f) + "--" + f.rule->flag() + " " + value);
     ASSERT_TRUE(spec) << f.path << ": " << spec.status().message();
     EXPECT_TRUE(is_set(*spec, f)) << f.path;
     EXPECT_EQ(value_text(*spec, f),
@@ -285,6 +301,7 @@ TEST(Flags, TheHelpShowsEachFieldsDefaultAndLimit) {
   EXPECT_NE(help.find("--population INT"), std::string::npos) << help;
   EXPECT_NE(help.find("ga: mu, parents kept each generation; openai-es, pgpe: samples each generation (even). Default 100; in [2, 16777216]"), std::string::npos) << help;
   EXPECT_NE(help.find("--shaping {minmax,rank}"), std::string::npos) << help;
+  EXPECT_NE(help.find("--normalize-observations {true,false}"), std::string::npos) << help;
   EXPECT_NE(help.find("simulated seconds per episode. Default 10; in (0, 3600] s"), std::string::npos) << help;
   EXPECT_NE(help.find("upper gene bound (unset: the task's box). Finite and in [-1e18, 1e18]"), std::string::npos)
       << help;
@@ -292,10 +309,11 @@ TEST(Flags, TheHelpShowsEachFieldsDefaultAndLimit) {
 
 TEST(Flags, TheRobotFlagReadsAPathAndReplacesTheOtherField) {
   const TempDir dir;
-  const std::string robot = dir.write("crab.robot", "crab text");
+  const std::string robot_text(*builtin_robot_text("quadruped"));
+  const std::string robot = dir.write("crab.robot", robot_text);
   const auto from_file = submitted("", "humanoid-walk", "--robot " + robot);
   ASSERT_TRUE(from_file) << from_file.status().message();
-  EXPECT_EQ(from_file->walk().robot_file(), "crab text");
+  EXPECT_EQ(from_file->walk().robot_file(), robot_text);
   EXPECT_FALSE(from_file->walk().has_robot());
 
   // a job file's robot file, overridden by a built-in name
@@ -304,6 +322,103 @@ TEST(Flags, TheRobotFlagReadsAPathAndReplacesTheOtherField) {
   ASSERT_TRUE(named) << named.status().message();
   EXPECT_EQ(named->walk().robot(), "quadruped");
   EXPECT_FALSE(named->walk().has_robot_file());
+}
+
+TEST(Flags, ARobotFileErrorNamesTheFileAndItsLine) {
+  const TempDir dir;
+  // line 3 is a body without its shape
+  const std::string text = "robot broken\nbody torso box 0.2 0.2 0.2 mass 1 at 0 0 1\nbody leg\n";
+  const std::string robot = dir.write("robots/broken.robot", text);
+  const auto flag = submitted("", "", "--task walk --robot " + robot);
+  ASSERT_FALSE(flag);
+  EXPECT_EQ(exit_code(flag.status()), kExitUsage);
+  EXPECT_EQ(flag.status().message().rfind(robot + ":3: ", 0), 0u) << flag.status().message();
+  EXPECT_EQ(flag.status().message().find("walk.robot_file"), std::string::npos) << flag.status().message();
+  // in a job file, the path it gives, against its directory
+  const std::string job = dir.write("job.json", R"({"task": "walk", "walk": {"robot": "robots/broken.robot"}})");
+  const auto file = submitted(job, "", "");
+  ASSERT_FALSE(file);
+  EXPECT_EQ(exit_code(file.status()), kExitUsage);
+  EXPECT_NE(file.status().message().find("job file " + job + ": walk.robot: " + robot + ":3: "), std::string::npos)
+      << file.status().message();
+}
+
+// A flag that the job would not read is refused before anything is read or sent, naming the flag, its field,
+// the jobs that read it and the job's own task or strategy.
+TEST(Flags, AFlagTheJobWouldNotReadIsRefusedNamingItAndWhy) {
+  const std::pair<std::string, std::string> cases[] = {
+      // the robot file is not read: it does not exist
+      {"--task sphere --robot nowhere/biped.robot",
+       "--robot sets walk.robot_file, which applies to task \"walk\" or \"goal\" only, and this job's is \"sphere\""},
+      {"--robot quadruped",
+       "--robot sets walk.robot, which applies to task \"walk\" or \"goal\" only, and this job's is \"sphere\" (the "
+       "default)"},
+      {"--hidden 8 --generations 5",
+       "--hidden sets walk.hidden, which applies to task \"walk\" or \"goal\" only, and this job's is \"sphere\" "
+       "(the default)"},
+      {"--task rastrigin --dt 0.01",
+       "--dt sets physics.dt, which applies to task \"walk\" or \"goal\" only, and this job's is \"rastrigin\""},
+      {"--task walk --goal-trials 3",
+       "--goal-trials sets goal.trials, which applies to task \"goal\" only, and this job's is \"walk\""},
+      {"--task goal --dimensions 10",
+       "--dimensions sets dimensions, which applies to task \"sphere\", \"rastrigin\", \"rosenbrock\" or \"ackley\" "
+       "only, and this job's is \"goal\""},
+      {"--openai-sigma 0.1",
+       "--openai-sigma sets es.openai.sigma, which applies to es.strategy \"openai-es\" only, and this job's is \"ga\" "
+       "(the default)"},
+      {"--strategy pgpe --mutation-rate 0.1",
+       "--mutation-rate sets es.mutation_rate, which applies to es.strategy \"ga\" only, and this job's is \"pgpe\""},
+      {"--strategy openai-es --pgpe-momentum 0.5",
+       "--pgpe-momentum sets es.pgpe.momentum, which applies to es.strategy \"pgpe\" only, and this job's is "
+       "\"openai-es\""},
+  };
+  for (const auto& [flags, said] : cases) {
+    const auto spec = submitted("", "", flags);
+    ASSERT_FALSE(spec) << flags;
+    EXPECT_EQ(exit_code(spec.status()), kExitUsage) << flags;
+    EXPECT_EQ(spec.status().message(), said) << flags;
+  }
+  // the same flags where the job reads them
+  const auto read = submitted("", "",
+                              "--task goal --robot quadruped --hidden 8 --dt 0.01 --goal-trials 3 --strategy pgpe "
+                              "--pgpe-momentum 0.5");
+  ASSERT_TRUE(read) << read.status().message();
+  EXPECT_TRUE(compile_job(*read)) << compile_job(*read).status().message();
+}
+
+// A flag that changes the task or the strategy of a preset or a job file is refused, naming the flag and the
+// preset or file, where a field that they set would go unread; where every field is still read, it is taken.
+TEST(Flags, ATaskOrStrategyThatLeavesAFieldOfThePresetUnreadIsRefusedNamingBoth) {
+  const auto task = submitted("", "humanoid-walk", "--task sphere");
+  ASSERT_FALSE(task);
+  EXPECT_EQ(exit_code(task.status()), kExitUsage);
+  EXPECT_EQ(task.status().message().rfind("--task sphere does not fit the preset humanoid-walk, whose walk.", 0), 0u)
+      << task.status().message();
+  EXPECT_NE(task.status().message().find("applies to task \"walk\" or \"goal\" only, and this job's is \"sphere\""),
+            std::string::npos)
+      << task.status().message();
+  const auto strategy = submitted("", "humanoid-walk", "--strategy ga");
+  ASSERT_FALSE(strategy);
+  EXPECT_EQ(
+      strategy.status().message().rfind("--strategy ga does not fit the preset humanoid-walk, whose es.openai.", 0), 0u)
+      << strategy.status().message();
+
+  // a job file that sets a part its own task does not read
+  const TempDir dir;
+  const std::string job = dir.write("job.json", R"({"task": "sphere", "walk": {"hidden": 8}})");
+  const auto file = submitted(job, "", "--generations 5");
+  ASSERT_FALSE(file);
+  EXPECT_EQ(file.status().message(), "job file " + job +
+                                         ": walk.hidden = 8 applies to task \"walk\" or \"goal\" only, and this "
+                                         "job's is \"sphere\"");
+
+  // every field still read: another analytic task, the walk task on the sphere preset, the goal task on a walk
+  for (const auto& [preset_name, flags] : {std::pair{"sphere", "--task rastrigin"}, std::pair{"sphere", "--task walk"},
+                                           std::pair{"humanoid-walk", "--task goal"}}) {
+    const auto spec = submitted("", preset_name, flags);
+    ASSERT_TRUE(spec) << preset_name << " " << flags << ": " << spec.status().message();
+    EXPECT_TRUE(compile_job(*spec)) << preset_name << " " << flags << ": " << compile_job(*spec).status().message();
+  }
 }
 
 TEST(Flags, AJobFileAndAPresetTogetherAreAUsageError) {
@@ -472,6 +587,125 @@ TEST(History, TableRowsLineUpWithTheHeader) {
   const std::string walk = history_table_row(r);
   EXPECT_EQ(walk.size(), header.size());
   EXPECT_EQ(walk.substr(column_end("falls") - 5, 5), "7/129") << walk;
+}
+
+// reports of generations first..last, each with its generation and its evaluations
+v1::GetHistoryResponse reports(int first, int last) {
+  v1::GetHistoryResponse h;
+  for (int g = first; g <= last; ++g) {
+    v1::GenerationReport& r = *h.add_reports();
+    r.set_generation(g);
+    r.set_evaluations(100 * (g + 1));
+  }
+  return h;
+}
+
+TEST(History, SeveralJobsShareOneHeaderAndEachRowStartsWithItsJob) {
+  const std::vector<JobHistory> jobs = {{"job-000001", reports(0, 1)}, {"job-000012", reports(5, 5)}};
+  const auto csv = split(history_text(jobs, true), '\n');
+  ASSERT_EQ(csv.size(), 4u);
+  EXPECT_EQ(csv[0], "job," + history_csv_header());
+  const std::vector<std::pair<std::string, std::string>> rows = {
+      {"job-000001", "0,100,"}, {"job-000001", "1,200,"}, {"job-000012", "5,600,"}};
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_EQ(csv[i + 1].rfind(rows[i].first + "," + rows[i].second, 0), 0u) << csv[i + 1];
+    EXPECT_EQ(split(csv[i + 1], ',').size(), split(csv[0], ',').size()) << csv[i + 1];
+  }
+  // the table: the job column first, every row as long as the header
+  const auto table = split(history_text(jobs, false), '\n');
+  ASSERT_EQ(table.size(), 4u);
+  EXPECT_EQ(table[0].rfind("job ", 0), 0u) << table[0];
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_EQ(table[i + 1].rfind(rows[i].first + " ", 0), 0u) << table[i + 1];
+    EXPECT_EQ(table[i + 1].size(), table[0].size()) << table[i + 1];
+  }
+  // one job: no job column, as before
+  const auto one = split(history_text({jobs[0]}, true), '\n');
+  ASSERT_EQ(one.size(), 3u);
+  EXPECT_EQ(one[0], history_csv_header());
+  EXPECT_EQ(one[1].rfind("0,100,", 0), 0u) << one[1];
+}
+
+// --- compare ---
+
+// the cells of the table row that starts with `name` (cells are two or more spaces apart), or none
+std::vector<std::string> row_of(const std::string& table, const std::string& name) {
+  for (const std::string& line : split(table, '\n')) {
+    if (line.rfind(name + "  ", 0) != 0) continue;
+    std::vector<std::string> cells;
+    for (std::size_t at = 0; at < line.size();) {
+      const std::size_t end = line.find("  ", at);
+      cells.push_back(line.substr(at, end - at));
+      if (end == std::string::npos) break;
+      at = line.find_first_not_of(' ', end);
+    }
+    return cells;
+  }
+  return {};
+}
+
+TEST(Compare, TheFieldsThatDifferAndTheResultsSideBySide) {
+  JobResult sphere;
+  sphere.job.set_id("job-000001");
+  sphere.job.mutable_spec()->set_task("sphere");
+  sphere.job.mutable_spec()->set_dimensions(30);
+  sphere.job.mutable_spec()->set_seed(1);
+  sphere.job.mutable_spec()->mutable_es()->set_population(100);
+  (*sphere.job.mutable_spec()->mutable_labels())["team"] = "a";
+  sphere.job.set_state(v1::JOB_STATE_SUCCEEDED);
+  sphere.job.set_generation(200);
+  sphere.job.set_generations_budget(200);
+  sphere.job.set_best_fitness(-4.08583f);
+  sphere.job.set_best_generation(198);
+  sphere.job.set_evaluations(20100);
+  sphere.job.set_running_seconds(75);
+  JobResult other = sphere;
+  other.job.set_id("job-000002");
+  other.job.mutable_spec()->mutable_es()->set_population(50);
+  (*other.job.mutable_spec()->mutable_labels())["team"] = "b";
+  other.job.set_state(v1::JOB_STATE_RUNNING);
+  other.job.set_generation(57);
+  other.job.set_best_fitness(std::numeric_limits<double>::quiet_NaN());
+
+  const std::string text = compare_text({sphere, other});
+  using Cells = std::vector<std::string>;
+  EXPECT_EQ(row_of(text, "FIELD"), (Cells{"FIELD", "job-000001", "job-000002"})) << text;
+  EXPECT_EQ(row_of(text, "es.population"), (Cells{"es.population", "100", "50"})) << text;
+  EXPECT_EQ(row_of(text, "labels"), (Cells{"labels", "team=a", "team=b"})) << text;
+  for (const std::string same : {"task", "dimensions", "seed", "walk.hidden"}) {
+    EXPECT_TRUE(row_of(text, same).empty()) << same << ": " << text;
+  }
+  EXPECT_EQ(row_of(text, "state"), (Cells{"state", "succeeded", "running"})) << text;
+  EXPECT_EQ(row_of(text, "generation"), (Cells{"generation", "200/200", "57/200"})) << text;
+  EXPECT_EQ(row_of(text, "best fitness"), (Cells{"best fitness", "-4.08583", "-"})) << text;
+  EXPECT_EQ(row_of(text, "best generation"), (Cells{"best generation", "198", "-"})) << text;
+  EXPECT_EQ(row_of(text, "evaluations"), (Cells{"evaluations", "20100", "20100"})) << text;
+  EXPECT_EQ(row_of(text, "running time"), (Cells{"running time", "1m15s", "1m15s"})) << text;
+  EXPECT_TRUE(row_of(text, "falls (last generation)").empty()) << text;  // no robot job
+
+  // a robot job: its walk fields against the sphere's unset ones, two robot files apart, its last falls
+  JobResult walker = other;
+  walker.job.set_id("job-000003");
+  walker.job.mutable_spec()->set_task("walk");
+  walker.job.mutable_spec()->clear_dimensions();
+  walker.job.mutable_spec()->mutable_walk()->set_hidden(16);
+  walker.job.mutable_spec()->mutable_walk()->set_robot_file("robot a\n");
+  JobResult twin = walker;
+  twin.job.set_id("job-000004");
+  twin.job.mutable_spec()->mutable_walk()->set_robot_file("robot b\n");
+  walker.last_report.emplace().set_episodes(129);
+  walker.last_report->set_falls(7);
+  const std::string robots = compare_text({sphere, walker, twin});
+  EXPECT_EQ(row_of(robots, "walk.hidden"), (Cells{"walk.hidden", "-", "16", "16"})) << robots;
+  const Cells files = row_of(robots, "walk.robot_file");
+  ASSERT_EQ(files.size(), 4u) << robots;
+  EXPECT_EQ(files[1], "-");
+  EXPECT_EQ(files[2].rfind("file, 8 B, sha256 ", 0), 0u) << files[2];
+  EXPECT_NE(files[2], files[3]);
+  EXPECT_EQ(row_of(robots, "falls (last generation)"), (Cells{"falls (last generation)", "-", "7/129", "-"})) << robots;
+
+  // the same specs: no field differs
+  EXPECT_EQ(compare_text({sphere, sphere}).rfind("no field of the specs differs\n", 0), 0u);
 }
 
 // --- progress ---
