@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <string>
 
 #include "evo/rng.hpp"
@@ -176,25 +177,59 @@ Status compile_distribution(v1::EsParams& es, JobModel& m) {
   return Status::ok();
 }
 
+// The tries of each draw below: enough that a ring narrower than a hundredth of its radius keeps its
+// rejection draw (a try lands in it with probability pi/4 (1 - (min/max)^2)), few enough to cost
+// milliseconds, and bounded whatever the spec says.
+constexpr std::uint32_t kRingTries = 4096;
+constexpr std::uint32_t kDiskTries = 64;
+
+// Uniform in the ring by rejection from the square around it; nothing when no try lands in the ring, as
+// none can where the ring has zero width.
+std::optional<Destination> ring_by_rejection(const v1::GoalSpec& g, std::uint64_t seed, std::uint32_t set,
+                                             std::uint32_t trial) {
+  const double lo = static_cast<double>(g.min_distance()) * g.min_distance();
+  const double hi = static_cast<double>(g.max_distance()) * g.max_distance();
+  for (std::uint32_t attempt = 0; attempt < kRingTries; ++attempt) {
+    const Draw d = philox_draw(seed, set, trial, 0, Purpose::kGoal, attempt);
+    const double x = (2.0 * unit_float(d.w[0]) - 1.0) * g.max_distance();
+    const double y = (2.0 * unit_float(d.w[1]) - 1.0) * g.max_distance();
+    const double r2 = x * x + y * y;
+    if (r2 >= lo && r2 <= hi && r2 > 0.0) return Destination{x, y};
+  }
+  return std::nullopt;
+}
+
+// Uniform in the ring from a direction and a radius, for any width: the direction by rejection from the
+// square into the unit disk (each try lands with probability pi/4 whatever the spec; (1, 0) if none does),
+// the radius sqrt(lo^2 + u (hi^2 - lo^2)) with u in (0, 1]. Its draws follow the rejection draw's.
+Destination ring_by_radius(const v1::GoalSpec& g, std::uint64_t seed, std::uint32_t set, std::uint32_t trial) {
+  const double lo = static_cast<double>(g.min_distance()) * g.min_distance();
+  const double hi = static_cast<double>(g.max_distance()) * g.max_distance();
+  const Draw first = philox_draw(seed, set, trial, 0, Purpose::kGoal, kRingTries);
+  const double u = 1.0 - unit_float(first.w[2]);
+  const double radius = std::sqrt(lo + u * (hi - lo));
+  for (std::uint32_t attempt = kRingTries; attempt < kRingTries + kDiskTries; ++attempt) {
+    const Draw d = philox_draw(seed, set, trial, 0, Purpose::kGoal, attempt);
+    const double x = 2.0 * unit_float(d.w[0]) - 1.0;
+    const double y = 2.0 * unit_float(d.w[1]) - 1.0;
+    const double r2 = x * x + y * y;
+    if (r2 > 0.0 && r2 <= 1.0) {
+      const double scale = radius / std::sqrt(r2);
+      return {x * scale, y * scale};
+    }
+  }
+  return {radius, 0.0};
+}
+
 }  // namespace
 
 std::vector<Destination> draw_destinations(const v1::GoalSpec& g, std::uint64_t seed, std::uint32_t set, int count) {
-  // uniform in the ring by rejection from the square around it (no trigonometry, so every compiler draws the
-  // same points)
+  // only + * / and sqrt, no trigonometry, so every compiler draws the same points
   std::vector<Destination> out;
-  const double lo = static_cast<double>(g.min_distance()) * g.min_distance();
-  const double hi = static_cast<double>(g.max_distance()) * g.max_distance();
   for (int t = 0; t < count; ++t) {
-    for (std::uint32_t attempt = 0;; ++attempt) {
-      const Draw d = philox_draw(seed, set, static_cast<std::uint32_t>(t), 0, Purpose::kGoal, attempt);
-      const double x = (2.0 * unit_float(d.w[0]) - 1.0) * g.max_distance();
-      const double y = (2.0 * unit_float(d.w[1]) - 1.0) * g.max_distance();
-      const double r2 = x * x + y * y;
-      if (r2 >= lo && r2 <= hi && r2 > 0.0) {
-        out.push_back({x, y});
-        break;
-      }
-    }
+    const auto trial = static_cast<std::uint32_t>(t);
+    const std::optional<Destination> d = ring_by_rejection(g, seed, set, trial);
+    out.push_back(d ? *d : ring_by_radius(g, seed, set, trial));
   }
   return out;
 }

@@ -8,6 +8,7 @@
 #include <functional>
 #include <limits>
 #include <string>
+#include <vector>
 
 namespace evo {
 namespace {
@@ -88,6 +89,52 @@ TEST(JobSpec, GoalAddsItsSensorsAndDrawsOneDestinationPerTrialInTheRing) {
   const auto other = compile_job(s);
   ASSERT_TRUE(other) << other.status().message();
   EXPECT_NE(std::memcmp(other->destinations.data(), m->destinations.data(), 40 * sizeof(Destination)), 0);
+}
+
+TEST(JobSpec, GoalDrawsTheSameDestinationsAsBeforeTheDrawWasBounded) {
+  // Destinations of seed 7 drawn by the unbounded rejection loop that the bounded draw replaced, so that
+  // jobs and champions keep theirs: a wide ring (accepted at the first try) and a thin one (after 20 tries).
+  v1::GoalSpec g;
+  g.set_max_distance(5.0f);
+  g.set_min_distance(2.0f);
+  const std::vector<Destination> wide = draw_destinations(g, 7, kEvolutionDestinations, 3);
+  const std::vector<Destination> wide_before = {
+      {-0x1.fb53fap+0, -0x1.a65cbp+1}, {-0x1.7ab9cp-2, 0x1.1a33fe8p+2}, {-0x1.339653p+1, 0x1.c8a491p+1}};
+  ASSERT_EQ(wide.size(), 3u);
+  EXPECT_EQ(std::memcmp(wide.data(), wide_before.data(), 3 * sizeof(Destination)), 0);
+  g.set_min_distance(4.9f);
+  const std::vector<Destination> thin = draw_destinations(g, 7, kEvolutionDestinations, 3);
+  const std::vector<Destination> thin_before = {
+      {-0x1.394a5dp+2, -0x1.8fb708p-2}, {0x1.338f78p+2, 0x1.142cap+0}, {-0x1.9d296p-4, 0x1.3d1a2fp+2}};
+  ASSERT_EQ(thin.size(), 3u);
+  EXPECT_EQ(std::memcmp(thin.data(), thin_before.data(), 3 * sizeof(Destination)), 0);
+}
+
+TEST(JobSpec, GoalRingOfZeroWidthDrawsDestinationsOnTheCircle) {
+  // min_distance == max_distance left the rejection draw nothing to accept, and SubmitJob never returned
+  v1::JobSpec s;
+  s.set_task("goal");
+  s.mutable_walk()->set_hidden(4);
+  s.mutable_goal()->set_trials(64);
+  s.mutable_goal()->set_min_distance(3.0f);
+  s.mutable_goal()->set_max_distance(3.0f);
+  const auto m = compile_job(s);
+  ASSERT_TRUE(m) << m.status().message();
+  ASSERT_EQ(m->destinations.size(), 64u);
+  int left = 0, ahead = 0;
+  for (const Destination& d : m->destinations) {
+    EXPECT_NEAR(std::sqrt(d.x * d.x + d.y * d.y), 3.0, 1e-12);
+    left += d.y > 0;
+    ahead += d.x > 0;
+  }
+  // spread around the circle (a fair coin gives 20..44 of 64 with p > 0.99)
+  EXPECT_GT(left, 19);
+  EXPECT_LT(left, 45);
+  EXPECT_GT(ahead, 19);
+  EXPECT_LT(ahead, 45);
+  const auto again = compile_job(s);
+  ASSERT_TRUE(again) << again.status().message();
+  EXPECT_EQ(std::memcmp(again->destinations.data(), m->destinations.data(), 64 * sizeof(Destination)), 0);
 }
 
 TEST(JobSpec, ProbabilityOneAlwaysFiresAndZeroNever) {
