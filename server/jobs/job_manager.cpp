@@ -112,6 +112,7 @@ Expected<v1::Job> JobManager::cancel(const std::string& id) {
   }
   if (e.running) {
     e.stop = StopRequest::kCancel;
+    e.job.set_stop_requested(v1::JOB_STOP_CANCEL);  // on disk before the answer: a crash cannot undo it
     e.job.set_message("cancel requested: stops after the current generation");
   } else {
     e.job.set_message("cancelled while " + state_name(e.job.state()));
@@ -138,6 +139,7 @@ Expected<v1::Job> JobManager::pause(const std::string& id) {
   if (e.running) {
     if (e.stop != StopRequest::kNone) return failed_precondition(id + " is already stopping: " + e.job.message());
     e.stop = StopRequest::kPause;
+    e.job.set_stop_requested(v1::JOB_STOP_PAUSE);
     e.job.set_message("pause requested: stops after the current generation");
   } else {
     e.job.set_state(v1::JOB_STATE_PAUSED);

@@ -62,8 +62,19 @@ Expected<std::unique_ptr<JobManager>> JobManager::open(const ManagerConfig& conf
         const std::string from = resume_at >= 0
                                      ? "continues from its checkpoint at generation " + std::to_string(resume_at)
                                      : "starts again from generation 0";
-        if (job.state() == v1::JOB_STATE_RUNNING) job.set_state(v1::JOB_STATE_QUEUED);
-        job.set_message(job.state() == v1::JOB_STATE_PAUSED ? "recovered, paused: " + from : "recovered: " + from);
+        // a cancel or pause that was answered before evod stopped holds, though the run never got to it
+        if (job.stop_requested() == v1::JOB_STOP_CANCEL) {
+          job.set_state(v1::JOB_STATE_CANCELLED);
+          job.set_message(resume_at >= 0 ? "cancelled at its checkpoint at generation " + std::to_string(resume_at) +
+                                               " (evod stopped before the generation after it ended)"
+                                         : "cancelled before its first checkpoint (evod stopped first)");
+          *job.mutable_finished_at() = TimeUtil::GetCurrentTime();
+        } else {
+          if (job.stop_requested() == v1::JOB_STOP_PAUSE) job.set_state(v1::JOB_STATE_PAUSED);
+          if (job.state() == v1::JOB_STATE_RUNNING) job.set_state(v1::JOB_STATE_QUEUED);
+          job.set_message(job.state() == v1::JOB_STATE_PAUSED ? "recovered, paused: " + from : "recovered: " + from);
+        }
+        job.clear_stop_requested();
       }
       spdlog::info("{}: recovered, {}: {}", job.id(), state_name(job.state()), job.message());
       if (m->save(*entry).is_ok() && is_final(job.state())) m->store_->drop_checkpoint(job.id()).is_ok();

@@ -140,6 +140,7 @@ void JobManager::run(std::shared_ptr<Entry> entry) {
     } else {  // shutdown: stays live on disk, the next evod continues it
       job.set_message("evod stopped after generation " + std::to_string(job.generation()));
     }
+    job.clear_stop_requested();
     spdlog::info("{}: {}: {}", job.id(), state_name(job.state()), job.message());
     entry->running = false;
     entry->device_bytes = 0;

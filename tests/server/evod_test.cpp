@@ -620,6 +620,57 @@ TEST_F(Evod, CancelStopsAJobForGoodAndKeepsItsChampion) {
   EXPECT_TRUE(page.next_page_token().empty());
 }
 
+// A walk job whose generations take about a second on one thread: evod can be killed between a request and the
+// end of the generation it waits for.
+v1::JobSpec slow_walk_spec() {
+  v1::JobSpec spec;
+  (*spec.mutable_labels())["suite"] = "evod-test";
+  spec.set_task("walk");
+  spec.mutable_walk()->set_robot("humanoid");
+  spec.mutable_walk()->set_hidden(4);
+  spec.mutable_walk()->set_seconds(20.0f);
+  spec.mutable_es()->set_population(8);
+  spec.mutable_budget()->set_generations(1000);
+  return spec;
+}
+
+TEST_F(Evod, ACancelOrPauseAnsweredBeforeACrashHoldsAfterTheRestart) {
+  const std::vector<std::string> flags = {"--max-running-jobs", "2",   "--worker-threads", "1",
+                                          "--checkpoint-every", "1000"};
+  std::string cancelled_id, paused_id;
+  {
+    EvodProcess evod(state(), flags);
+    ASSERT_TRUE(evod.start());
+    cancelled_id = submit(evod, slow_walk_spec()).id();
+    paused_id = submit(evod, slow_walk_spec()).id();
+    for (const std::string& id : {cancelled_id, paused_id}) {
+      wait_for(evod, id, [](const v1::Job& j) { return j.state() == v1::JOB_STATE_RUNNING && j.generation() >= 0; });
+    }
+    v1::JobRequest request;
+    v1::Job answer;
+    request.set_id(cancelled_id);
+    ASSERT_TRUE(evod.stub().CancelJob(context_for(10).get(), request, &answer).ok());
+    request.set_id(paused_id);
+    ASSERT_TRUE(evod.stub().PauseJob(context_for(10).get(), request, &answer).ok());
+    evod.kill_now();  // before either generation ends
+  }
+  EvodProcess evod(state(), flags);
+  ASSERT_TRUE(evod.start());
+  const v1::Job cancelled = get(evod, cancelled_id);
+  EXPECT_EQ(cancelled.state(), v1::JOB_STATE_CANCELLED) << cancelled.message();
+  EXPECT_EQ(cancelled.generation(), cancelled.checkpoint_generation());
+  EXPECT_EQ(static_cast<std::int64_t>(history(evod, cancelled_id).size()), cancelled.generation() + 1);
+  EXPECT_TRUE(cancelled.has_finished_at());
+  const v1::Job paused = get(evod, paused_id);
+  EXPECT_EQ(paused.state(), v1::JOB_STATE_PAUSED) << paused.message();
+  EXPECT_EQ(paused.generation(), paused.checkpoint_generation());
+  // neither runs again
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  EXPECT_EQ(get(evod, cancelled_id).generation(), cancelled.generation());
+  EXPECT_EQ(get(evod, paused_id).generation(), paused.generation());
+  EXPECT_EQ(get(evod, paused_id).state(), v1::JOB_STATE_PAUSED);
+}
+
 v1::ListJobsResponse list(EvodProcess& evod, v1::ListJobsRequest::Archived archived) {
   v1::ListJobsRequest request;
   request.set_archived(archived);
