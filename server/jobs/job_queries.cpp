@@ -75,9 +75,10 @@ Expected<v1::GetHistoryResponse> JobManager::history(const v1::GetHistoryRequest
   if (!found) return found.status();
   const auto& history = (*found)->history;
   const auto size = static_cast<std::int64_t>(history.size());
+  v1::GetHistoryResponse response;
+  response.set_history_incomplete(size < (*found)->job.generation() + 1);
   const std::int64_t from = std::min(request.from_generation(), size);
   const std::int64_t to = std::min(size, from + most);
-  v1::GetHistoryResponse response;
   for (std::int64_t g = from; g < to; ++g) *response.add_reports() = history[static_cast<std::size_t>(g)];
   response.set_next_generation(std::max(request.from_generation(), to));
   response.set_more_available(to < size);

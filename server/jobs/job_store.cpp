@@ -130,6 +130,7 @@ Expected<std::vector<StoredJob>> JobStore::recover() {
     }
     auto one = recover_one(id);
     if (!one) {
+      spdlog::error("{}: cannot be recovered, listed FAILED: {}", id, one.status().message());
       StoredJob broken;
       broken.job.set_id(id);
       broken.job.set_state(v1::JOB_STATE_FAILED);
@@ -149,10 +150,25 @@ Expected<StoredJob> JobStore::recover_one(const std::string& id) {
   StoredJob stored;
   auto record = read_file(dir + kJobFile);
   if (!record) return record.status();
-  if (!stored.job.ParseFromString(*record)) return internal_error(dir + kJobFile + " is not a Job record");
+  // an empty file parses as a record of nothing, which would list the job under id ""
+  if (record->empty() || !stored.job.ParseFromString(*record)) {
+    return internal_error(dir + kJobFile + " is not a Job record (" + std::to_string(record->size()) + " bytes)");
+  }
+  if (stored.job.id() != id) {
+    return internal_error(dir + kJobFile + " is the record of \"" + stored.job.id() + "\", not of " + id);
+  }
   auto history = read_file(dir + kHistoryFile);
   std::vector<v1::GenerationReport> reports = history ? unframe(*history) : std::vector<v1::GenerationReport>{};
   if (is_final(stored.job.state())) {
+    const auto kept = static_cast<std::int64_t>(reports.size());
+    const std::int64_t generations = stored.job.generation() + 1;
+    if (kept < generations) {
+      const std::string lost =
+          fmt::format("history.pb lost reports: {} of its {} generations are kept", kept, generations);
+      spdlog::warn("{}: {}", id, lost);
+      if (stored.job.message().find(lost) == std::string::npos)
+        stored.job.set_message(stored.job.message() + "; " + lost);
+    }
     stored.history = std::move(reports);
     return stored;
   }

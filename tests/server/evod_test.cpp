@@ -698,6 +698,66 @@ std::vector<std::string> entries(const std::string& dir) {
   return names;
 }
 
+v1::GetHistoryResponse history_page(EvodProcess& evod, const std::string& id) {
+  v1::GetHistoryRequest request;
+  request.set_id(id);
+  v1::GetHistoryResponse response;
+  const grpc::Status s = evod.stub().GetHistory(context_for(10).get(), request, &response);
+  EXPECT_TRUE(s.ok()) << s.error_message();
+  return response;
+}
+
+TEST_F(Evod, RecoveryListsAJobWithADamagedRecordOrHistoryAndSaysWhatIsLost) {
+  std::string emptied, truncated, intact;
+  {
+    EvodProcess evod(state(), {});
+    ASSERT_TRUE(evod.start());
+    emptied = submit(evod, analytic_spec("sphere", 5, 4, 50, 1)).id();
+    truncated = submit(evod, analytic_spec("sphere", 5, 4, 50, 2)).id();
+    intact = submit(evod, analytic_spec("sphere", 5, 4, 50, 3)).id();
+    for (const std::string& id : {emptied, truncated, intact})
+      wait_for(evod, id, [](const v1::Job& j) { return is_final(j); });
+    EXPECT_EQ(evod.stop(), 0);
+  }
+  const std::string jobs = state() + "/jobs/";
+  ASSERT_TRUE(write_file_atomically(jobs + emptied + "/job.pb", "").is_ok());
+  const std::string whole = read_file(jobs + truncated + "/history.pb").value();
+  ASSERT_TRUE(write_file_atomically(jobs + truncated + "/history.pb", whole.substr(0, whole.size() / 2)).is_ok());
+
+  EvodProcess evod(state(), {});
+  ASSERT_TRUE(evod.start());
+  // the emptied record: listed FAILED under its own id, saying why, and no record of a job "" appears
+  const v1::Job failed = get(evod, emptied);
+  EXPECT_EQ(failed.state(), v1::JOB_STATE_FAILED);
+  EXPECT_NE(failed.message().find("job.pb is not a Job record (0 bytes)"), std::string::npos) << failed.message();
+  EXPECT_FALSE(std::filesystem::exists(jobs + "job.pb"));
+  EXPECT_EQ(ids_of(list(evod, v1::ListJobsRequest::ARCHIVED_EXCLUDED)),
+            (std::vector<std::string>{emptied, truncated, intact}));
+  // the truncated history: served as far as it goes, flagged, and the record says how much is left
+  const v1::Job short_history = get(evod, truncated);
+  EXPECT_EQ(short_history.state(), v1::JOB_STATE_SUCCEEDED);
+  EXPECT_EQ(short_history.generation(), 50);
+  const v1::GetHistoryResponse page = history_page(evod, truncated);
+  EXPECT_TRUE(page.history_incomplete());
+  EXPECT_LT(page.reports_size(), 51);
+  EXPECT_NE(short_history.message().find("history.pb lost reports: " + std::to_string(page.reports_size()) +
+                                         " of its 51 generations are kept"),
+            std::string::npos)
+      << short_history.message();
+  EXPECT_FALSE(history_page(evod, intact).history_incomplete());
+  EXPECT_EQ(history_page(evod, intact).reports_size(), 51);
+  evod.stop();
+  // both are in the log
+  std::ifstream log(state() + ".log");
+  bool record_logged = false, history_logged = false;
+  for (std::string line; std::getline(log, line);) {
+    record_logged |= line.find(emptied + ": cannot be recovered, listed FAILED") != std::string::npos;
+    history_logged |= line.find(truncated + ": history.pb lost reports") != std::string::npos;
+  }
+  EXPECT_TRUE(record_logged);
+  EXPECT_TRUE(history_logged);
+}
+
 TEST_F(Evod, DeleteRefusesALiveJobAndLeavesNothingOfAFinishedOneAcrossARestart) {
   {
     EvodProcess evod(state(), {"--worker-threads", "1"});

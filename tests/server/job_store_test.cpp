@@ -128,5 +128,35 @@ TEST(JobStore, AJobWithoutAUsableCheckpointStartsAgainWithAnEmptyHistory) {
   EXPECT_EQ((*jobs)[0].job.state(), v1::JOB_STATE_RUNNING);  // still live: evod queues it again
 }
 
+TEST(JobStore, ADamagedRecordIsListedFailedUnderItsDirectorysIdWithNothingMadeUp) {
+  TempDir dir;
+  auto store = JobStore::open(dir.path());
+  ASSERT_TRUE(store);
+  const std::string empty = live_job(**store, 3, 2, {2});
+  const std::string other = live_job(**store, 3, 2, {2});
+  const std::string intact = live_job(**store, 3, 2, {2});
+  // a zero-length record (it parses as a Job of nothing), and one holding another job's id
+  ASSERT_TRUE(write_file_atomically(dir.file("jobs/" + empty + "/job.pb"), "").is_ok());
+  v1::Job stranger;
+  stranger.set_id(intact);
+  stranger.set_state(v1::JOB_STATE_RUNNING);
+  stranger.mutable_spec()->set_dimensions(9);
+  ASSERT_TRUE(write_file_atomically(dir.file("jobs/" + other + "/job.pb"), stranger.SerializeAsString()).is_ok());
+  auto jobs = JobStore::open(dir.path()).value()->recover();
+  ASSERT_TRUE(jobs) << jobs.status().message();
+  ASSERT_EQ(jobs->size(), 3u);
+  const v1::Job& a = (*jobs)[0].job;
+  EXPECT_EQ(a.id(), empty);
+  EXPECT_EQ(a.state(), v1::JOB_STATE_FAILED);
+  EXPECT_NE(a.message().find(empty + "/job.pb is not a Job record (0 bytes)"), std::string::npos) << a.message();
+  const v1::Job& b = (*jobs)[1].job;
+  EXPECT_EQ(b.id(), other);
+  EXPECT_EQ(b.state(), v1::JOB_STATE_FAILED);
+  EXPECT_NE(b.message().find("is the record of \"" + intact + "\", not of " + other), std::string::npos) << b.message();
+  EXPECT_FALSE(b.has_spec());  // not the other job's spec
+  EXPECT_EQ((*jobs)[2].job.id(), intact);
+  EXPECT_EQ((*jobs)[2].job.state(), v1::JOB_STATE_RUNNING);
+}
+
 }  // namespace
 }  // namespace evo::store
