@@ -59,6 +59,8 @@ bool JobManager::start(const std::shared_ptr<Entry>& entry) {
   entry->stop = StopRequest::kNone;
   entry->job.set_state(v1::JOB_STATE_RUNNING);
   entry->job.set_message("");
+  // counted on disk before the run starts: recovery quarantines a job whose runs keep dying with evod
+  entry->job.set_starts_without_progress(entry->job.starts_without_progress() + 1);
   entry->device_bytes = entry->model.backend == Backend::kCuda ? entry->job.state_bytes() : 0;
   entry->allocated = false;
   save(*entry).is_ok();
@@ -71,6 +73,7 @@ bool JobManager::start(const std::shared_ptr<Entry>& entry) {
     --active_runs_;
     entry->running = false;
     entry->job.set_state(v1::JOB_STATE_QUEUED);
+    entry->job.set_starts_without_progress(entry->job.starts_without_progress() - 1);
     entry->job.set_message(std::string("evod could not start a thread for it, retried at the next change: ") +
                            e.what());
     save(*entry).is_ok();

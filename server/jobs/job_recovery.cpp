@@ -1,6 +1,7 @@
 // The job manager's recovery: opening a state directory and taking back every job it holds.
 #include "jobs/job_manager.hpp"
 
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include "es/engine.hpp"
@@ -10,6 +11,12 @@
 #include "sim/walk_task.hpp"
 
 namespace evo::jobs {
+namespace {
+
+// Runs in a row that may die with evod before reaching a checkpoint; recovery fails a job that reaches it.
+constexpr int kMaxStartsWithoutProgress = 2;
+
+}  // namespace
 
 Expected<std::unique_ptr<JobManager>> JobManager::open(const ManagerConfig& config) {
   if (config.max_running_jobs < 1 || config.max_running_jobs > 1024) {
@@ -68,6 +75,14 @@ Expected<std::unique_ptr<JobManager>> JobManager::open(const ManagerConfig& conf
           job.set_message(resume_at >= 0 ? "cancelled at its checkpoint at generation " + std::to_string(resume_at) +
                                                " (evod stopped before the generation after it ended)"
                                          : "cancelled before its first checkpoint (evod stopped first)");
+          *job.mutable_finished_at() = TimeUtil::GetCurrentTime();
+        } else if (job.stop_requested() != v1::JOB_STOP_PAUSE && job.state() == v1::JOB_STATE_RUNNING &&
+                   job.starts_without_progress() >= kMaxStartsWithoutProgress) {
+          job.set_state(v1::JOB_STATE_FAILED);
+          job.set_message(fmt::format(
+              "quarantined: evod died during each of its last {} runs before the run reached a checkpoint, so it is "
+              "not started again (submit its spec again to retry)",
+              job.starts_without_progress()));
           *job.mutable_finished_at() = TimeUtil::GetCurrentTime();
         } else {
           if (job.stop_requested() == v1::JOB_STOP_PAUSE) job.set_state(v1::JOB_STATE_PAUSED);

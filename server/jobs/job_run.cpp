@@ -63,6 +63,7 @@ class JobManager::Hooks final : public RunHooks {
     const WakeWatchers wake(m_);
     std::lock_guard lock(m_.mu_);
     entry_->job.set_checkpoint_generation(snapshot.generation);
+    entry_->job.set_starts_without_progress(0);  // this run got somewhere
     if (final) return Status::ok();
     // the info log's progress: a line a checkpoint (the generations between them are at debug)
     const v1::Job& job = entry_->job;
@@ -141,6 +142,7 @@ void JobManager::run(std::shared_ptr<Entry> entry) {
       job.set_message("evod stopped after generation " + std::to_string(job.generation()));
     }
     job.clear_stop_requested();
+    job.set_starts_without_progress(0);
     spdlog::info("{}: {}: {}", job.id(), state_name(job.state()), job.message());
     entry->running = false;
     entry->device_bytes = 0;

@@ -671,6 +671,40 @@ TEST_F(Evod, ACancelOrPauseAnsweredBeforeACrashHoldsAfterTheRestart) {
   EXPECT_EQ(get(evod, paused_id).state(), v1::JOB_STATE_PAUSED);
 }
 
+// evod dying while a job starts, twice in a row (as a job that crashes it would make it): the third evod does not
+// start the job again, it lists it FAILED. A run that reaches a checkpoint clears the count.
+TEST_F(Evod, AJobWhoseRunsDieWithEvodTwiceBeforeACheckpointIsQuarantined) {
+  const std::vector<std::string> flags = {"--worker-threads", "1", "--max-running-jobs", "2"};
+  std::string id, survivor;
+  {
+    EvodProcess evod(state(), flags);
+    ASSERT_TRUE(evod.start());
+    survivor = submit(evod, analytic_spec("sphere", 5, 4, 100000, 1)).id();
+    wait_for(evod, survivor, [](const v1::Job& j) { return j.checkpoint_generation() >= 0; });
+    id = submit(evod, slow_walk_spec()).id();
+    const v1::Job started = wait_for(evod, id, [](const v1::Job& j) { return j.state() == v1::JOB_STATE_RUNNING; });
+    ASSERT_LT(started.generation(), 0) << "generation 0 ended before evod could be killed: make it longer";
+    evod.kill_now();
+  }
+  {
+    EvodProcess evod(state(), flags);
+    ASSERT_TRUE(evod.start());
+    const v1::Job restarted = wait_for(evod, id, [](const v1::Job& j) { return j.state() == v1::JOB_STATE_RUNNING; });
+    ASSERT_LT(restarted.generation(), 0) << "generation 0 ended before evod could be killed: make it longer";
+    evod.kill_now();
+  }
+  EvodProcess evod(state(), flags);
+  ASSERT_TRUE(evod.start());
+  const v1::Job quarantined = get(evod, id);
+  EXPECT_EQ(quarantined.state(), v1::JOB_STATE_FAILED);
+  EXPECT_NE(quarantined.message().find("quarantined: evod died during each of its last 2 runs"), std::string::npos)
+      << quarantined.message();
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  EXPECT_EQ(get(evod, id).state(), v1::JOB_STATE_FAILED);  // and it stays so
+  // the job beside it died with evod as often, but its first run reached a checkpoint: it is not quarantined
+  EXPECT_NE(get(evod, survivor).state(), v1::JOB_STATE_FAILED);
+}
+
 v1::ListJobsResponse list(EvodProcess& evod, v1::ListJobsRequest::Archived archived) {
   v1::ListJobsRequest request;
   request.set_archived(archived);
