@@ -55,6 +55,22 @@ TEST(JobSpec, WalkSizesTheGenomeFromTheRobotAndTheNetwork) {
   EXPECT_NE(compile_job(s).status().message().find("robot = \"nosuch\""), std::string::npos);
 }
 
+// Every destination lies in the ring [lo, hi] m, and they lie all around the start, not in one quadrant: of n, a
+// fair coin puts within 3 standard deviations (sqrt(n) / 2) of n / 2 to the left and ahead with p > 0.99.
+void expect_spread_in_ring(const std::vector<Destination>& destinations, double lo, double hi) {
+  int left = 0, ahead = 0;
+  for (const Destination& d : destinations) {
+    const double r = std::sqrt(d.x * d.x + d.y * d.y);
+    EXPECT_GE(r, lo);
+    EXPECT_LE(r, hi);
+    left += d.y > 0;
+    ahead += d.x > 0;
+  }
+  const double n = static_cast<double>(destinations.size());
+  EXPECT_LT(std::abs(left - n / 2), 1.5 * std::sqrt(n));
+  EXPECT_LT(std::abs(ahead - n / 2), 1.5 * std::sqrt(n));
+}
+
 TEST(JobSpec, GoalAddsItsSensorsAndDrawsOneDestinationPerTrialInTheRing) {
   v1::JobSpec s;
   s.set_task("goal");
@@ -68,19 +84,7 @@ TEST(JobSpec, GoalAddsItsSensorsAndDrawsOneDestinationPerTrialInTheRing) {
   EXPECT_EQ(m->controller.inputs, 39 + kGoalSensors);
   EXPECT_EQ(m->length, 8 * (42 + 8 + 1) + 15 * 9);
   ASSERT_EQ(m->destinations.size(), 40u);
-  int left = 0, ahead = 0;
-  for (const Destination& d : m->destinations) {
-    const double r = std::sqrt(d.x * d.x + d.y * d.y);
-    EXPECT_GE(r, 2.0);
-    EXPECT_LE(r, 5.0);
-    left += d.y > 0;
-    ahead += d.x > 0;
-  }
-  // all around the start, not in one quadrant (a fair coin gives 12..28 of 40 with p > 0.99)
-  EXPECT_GT(left, 11);
-  EXPECT_LT(left, 29);
-  EXPECT_GT(ahead, 11);
-  EXPECT_LT(ahead, 29);
+  expect_spread_in_ring(m->destinations, 2.0, 5.0);
   // a pure function of the seed
   const auto again = compile_job(s);
   ASSERT_TRUE(again) << again.status().message();
@@ -121,17 +125,7 @@ TEST(JobSpec, GoalRingOfZeroWidthDrawsDestinationsOnTheCircle) {
   const auto m = compile_job(s);
   ASSERT_TRUE(m) << m.status().message();
   ASSERT_EQ(m->destinations.size(), 64u);
-  int left = 0, ahead = 0;
-  for (const Destination& d : m->destinations) {
-    EXPECT_NEAR(std::sqrt(d.x * d.x + d.y * d.y), 3.0, 1e-12);
-    left += d.y > 0;
-    ahead += d.x > 0;
-  }
-  // spread around the circle (a fair coin gives 20..44 of 64 with p > 0.99)
-  EXPECT_GT(left, 19);
-  EXPECT_LT(left, 45);
-  EXPECT_GT(ahead, 19);
-  EXPECT_LT(ahead, 45);
+  expect_spread_in_ring(m->destinations, 3.0 - 1e-12, 3.0 + 1e-12);
   const auto again = compile_job(s);
   ASSERT_TRUE(again) << again.status().message();
   EXPECT_EQ(std::memcmp(again->destinations.data(), m->destinations.data(), 64 * sizeof(Destination)), 0);

@@ -154,12 +154,17 @@ Watched watch(EvodProcess& evod, const std::string& id, std::int64_t from) {
   return w;
 }
 
-std::vector<v1::GenerationReport> history(EvodProcess& evod, const std::string& id) {
+v1::GetHistoryResponse history_page(EvodProcess& evod, const std::string& id) {
   v1::GetHistoryRequest request;
   request.set_id(id);
   v1::GetHistoryResponse response;
   const grpc::Status s = evod.stub().GetHistory(context_for(10).get(), request, &response);
   EXPECT_TRUE(s.ok()) << s.error_message();
+  return response;
+}
+
+std::vector<v1::GenerationReport> history(EvodProcess& evod, const std::string& id) {
+  const v1::GetHistoryResponse response = history_page(evod, id);
   return {response.reports().begin(), response.reports().end()};
 }
 
@@ -730,15 +735,6 @@ std::vector<std::string> entries(const std::string& dir) {
   std::vector<std::string> names;
   for (const auto& e : std::filesystem::directory_iterator(dir)) names.push_back(e.path().filename().string());
   return names;
-}
-
-v1::GetHistoryResponse history_page(EvodProcess& evod, const std::string& id) {
-  v1::GetHistoryRequest request;
-  request.set_id(id);
-  v1::GetHistoryResponse response;
-  const grpc::Status s = evod.stub().GetHistory(context_for(10).get(), request, &response);
-  EXPECT_TRUE(s.ok()) << s.error_message();
-  return response;
 }
 
 TEST_F(Evod, RecoveryListsAJobWithADamagedRecordOrHistoryAndSaysWhatIsLost) {
