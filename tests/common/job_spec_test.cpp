@@ -8,6 +8,7 @@
 #include <functional>
 #include <limits>
 #include <string>
+#include <vector>
 
 namespace evo {
 namespace {
@@ -54,6 +55,22 @@ TEST(JobSpec, WalkSizesTheGenomeFromTheRobotAndTheNetwork) {
   EXPECT_NE(compile_job(s).status().message().find("robot = \"nosuch\""), std::string::npos);
 }
 
+// Every destination lies in the ring [lo, hi] m, and they lie all around the start, not in one quadrant: of n, a
+// fair coin puts within 3 standard deviations (sqrt(n) / 2) of n / 2 to the left and ahead with p > 0.99.
+void expect_spread_in_ring(const std::vector<Destination>& destinations, double lo, double hi) {
+  int left = 0, ahead = 0;
+  for (const Destination& d : destinations) {
+    const double r = std::sqrt(d.x * d.x + d.y * d.y);
+    EXPECT_GE(r, lo);
+    EXPECT_LE(r, hi);
+    left += d.y > 0;
+    ahead += d.x > 0;
+  }
+  const double n = static_cast<double>(destinations.size());
+  EXPECT_LT(std::abs(left - n / 2), 1.5 * std::sqrt(n));
+  EXPECT_LT(std::abs(ahead - n / 2), 1.5 * std::sqrt(n));
+}
+
 TEST(JobSpec, GoalAddsItsSensorsAndDrawsOneDestinationPerTrialInTheRing) {
   v1::JobSpec s;
   s.set_task("goal");
@@ -67,19 +84,7 @@ TEST(JobSpec, GoalAddsItsSensorsAndDrawsOneDestinationPerTrialInTheRing) {
   EXPECT_EQ(m->controller.inputs, 39 + kGoalSensors);
   EXPECT_EQ(m->length, 8 * (42 + 8 + 1) + 15 * 9);
   ASSERT_EQ(m->destinations.size(), 40u);
-  int left = 0, ahead = 0;
-  for (const Destination& d : m->destinations) {
-    const double r = std::sqrt(d.x * d.x + d.y * d.y);
-    EXPECT_GE(r, 2.0);
-    EXPECT_LE(r, 5.0);
-    left += d.y > 0;
-    ahead += d.x > 0;
-  }
-  // all around the start, not in one quadrant (a fair coin gives 12..28 of 40 with p > 0.99)
-  EXPECT_GT(left, 11);
-  EXPECT_LT(left, 29);
-  EXPECT_GT(ahead, 11);
-  EXPECT_LT(ahead, 29);
+  expect_spread_in_ring(m->destinations, 2.0, 5.0);
   // a pure function of the seed
   const auto again = compile_job(s);
   ASSERT_TRUE(again) << again.status().message();
@@ -88,6 +93,42 @@ TEST(JobSpec, GoalAddsItsSensorsAndDrawsOneDestinationPerTrialInTheRing) {
   const auto other = compile_job(s);
   ASSERT_TRUE(other) << other.status().message();
   EXPECT_NE(std::memcmp(other->destinations.data(), m->destinations.data(), 40 * sizeof(Destination)), 0);
+}
+
+TEST(JobSpec, GoalDrawsTheSameDestinationsAsBeforeTheDrawWasBounded) {
+  // Destinations of seed 7 drawn by the unbounded rejection loop that the bounded draw replaced, so that
+  // jobs and champions keep theirs: a wide ring (accepted at the first try) and a thin one (after 20 tries).
+  v1::GoalSpec g;
+  g.set_max_distance(5.0f);
+  g.set_min_distance(2.0f);
+  const std::vector<Destination> wide = draw_destinations(g, 7, kEvolutionDestinations, 3);
+  const std::vector<Destination> wide_before = {
+      {-0x1.fb53fap+0, -0x1.a65cbp+1}, {-0x1.7ab9cp-2, 0x1.1a33fe8p+2}, {-0x1.339653p+1, 0x1.c8a491p+1}};
+  ASSERT_EQ(wide.size(), 3u);
+  EXPECT_EQ(std::memcmp(wide.data(), wide_before.data(), 3 * sizeof(Destination)), 0);
+  g.set_min_distance(4.9f);
+  const std::vector<Destination> thin = draw_destinations(g, 7, kEvolutionDestinations, 3);
+  const std::vector<Destination> thin_before = {
+      {-0x1.394a5dp+2, -0x1.8fb708p-2}, {0x1.338f78p+2, 0x1.142cap+0}, {-0x1.9d296p-4, 0x1.3d1a2fp+2}};
+  ASSERT_EQ(thin.size(), 3u);
+  EXPECT_EQ(std::memcmp(thin.data(), thin_before.data(), 3 * sizeof(Destination)), 0);
+}
+
+TEST(JobSpec, GoalRingOfZeroWidthDrawsDestinationsOnTheCircle) {
+  // min_distance == max_distance left the rejection draw nothing to accept, and SubmitJob never returned
+  v1::JobSpec s;
+  s.set_task("goal");
+  s.mutable_walk()->set_hidden(4);
+  s.mutable_goal()->set_trials(64);
+  s.mutable_goal()->set_min_distance(3.0f);
+  s.mutable_goal()->set_max_distance(3.0f);
+  const auto m = compile_job(s);
+  ASSERT_TRUE(m) << m.status().message();
+  ASSERT_EQ(m->destinations.size(), 64u);
+  expect_spread_in_ring(m->destinations, 3.0 - 1e-12, 3.0 + 1e-12);
+  const auto again = compile_job(s);
+  ASSERT_TRUE(again) << again.status().message();
+  EXPECT_EQ(std::memcmp(again->destinations.data(), m->destinations.data(), 64 * sizeof(Destination)), 0);
 }
 
 TEST(JobSpec, ProbabilityOneAlwaysFiresAndZeroNever) {

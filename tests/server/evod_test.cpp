@@ -154,12 +154,17 @@ Watched watch(EvodProcess& evod, const std::string& id, std::int64_t from) {
   return w;
 }
 
-std::vector<v1::GenerationReport> history(EvodProcess& evod, const std::string& id) {
+v1::GetHistoryResponse history_page(EvodProcess& evod, const std::string& id) {
   v1::GetHistoryRequest request;
   request.set_id(id);
   v1::GetHistoryResponse response;
   const grpc::Status s = evod.stub().GetHistory(context_for(10).get(), request, &response);
   EXPECT_TRUE(s.ok()) << s.error_message();
+  return response;
+}
+
+std::vector<v1::GenerationReport> history(EvodProcess& evod, const std::string& id) {
+  const v1::GetHistoryResponse response = history_page(evod, id);
   return {response.reports().begin(), response.reports().end()};
 }
 
@@ -620,6 +625,91 @@ TEST_F(Evod, CancelStopsAJobForGoodAndKeepsItsChampion) {
   EXPECT_TRUE(page.next_page_token().empty());
 }
 
+// A walk job whose generations take about a second on one thread: evod can be killed between a request and the
+// end of the generation it waits for.
+v1::JobSpec slow_walk_spec() {
+  v1::JobSpec spec;
+  (*spec.mutable_labels())["suite"] = "evod-test";
+  spec.set_task("walk");
+  spec.mutable_walk()->set_robot("humanoid");
+  spec.mutable_walk()->set_hidden(4);
+  spec.mutable_walk()->set_seconds(20.0f);
+  spec.mutable_es()->set_population(8);
+  spec.mutable_budget()->set_generations(1000);
+  return spec;
+}
+
+TEST_F(Evod, ACancelOrPauseAnsweredBeforeACrashHoldsAfterTheRestart) {
+  const std::vector<std::string> flags = {"--max-running-jobs", "2",   "--worker-threads", "1",
+                                          "--checkpoint-every", "1000"};
+  std::string cancelled_id, paused_id;
+  {
+    EvodProcess evod(state(), flags);
+    ASSERT_TRUE(evod.start());
+    cancelled_id = submit(evod, slow_walk_spec()).id();
+    paused_id = submit(evod, slow_walk_spec()).id();
+    for (const std::string& id : {cancelled_id, paused_id}) {
+      wait_for(evod, id, [](const v1::Job& j) { return j.state() == v1::JOB_STATE_RUNNING && j.generation() >= 0; });
+    }
+    v1::JobRequest request;
+    v1::Job answer;
+    request.set_id(cancelled_id);
+    ASSERT_TRUE(evod.stub().CancelJob(context_for(10).get(), request, &answer).ok());
+    request.set_id(paused_id);
+    ASSERT_TRUE(evod.stub().PauseJob(context_for(10).get(), request, &answer).ok());
+    evod.kill_now();  // before either generation ends
+  }
+  EvodProcess evod(state(), flags);
+  ASSERT_TRUE(evod.start());
+  const v1::Job cancelled = get(evod, cancelled_id);
+  EXPECT_EQ(cancelled.state(), v1::JOB_STATE_CANCELLED) << cancelled.message();
+  EXPECT_EQ(cancelled.generation(), cancelled.checkpoint_generation());
+  EXPECT_EQ(static_cast<std::int64_t>(history(evod, cancelled_id).size()), cancelled.generation() + 1);
+  EXPECT_TRUE(cancelled.has_finished_at());
+  const v1::Job paused = get(evod, paused_id);
+  EXPECT_EQ(paused.state(), v1::JOB_STATE_PAUSED) << paused.message();
+  EXPECT_EQ(paused.generation(), paused.checkpoint_generation());
+  // neither runs again
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  EXPECT_EQ(get(evod, cancelled_id).generation(), cancelled.generation());
+  EXPECT_EQ(get(evod, paused_id).generation(), paused.generation());
+  EXPECT_EQ(get(evod, paused_id).state(), v1::JOB_STATE_PAUSED);
+}
+
+// evod dying while a job starts, twice in a row (as a job that crashes it would make it): the third evod does not
+// start the job again, it lists it FAILED. A run that reaches a checkpoint clears the count.
+TEST_F(Evod, AJobWhoseRunsDieWithEvodTwiceBeforeACheckpointIsQuarantined) {
+  const std::vector<std::string> flags = {"--worker-threads", "1", "--max-running-jobs", "2"};
+  std::string id, survivor;
+  {
+    EvodProcess evod(state(), flags);
+    ASSERT_TRUE(evod.start());
+    survivor = submit(evod, analytic_spec("sphere", 5, 4, 100000, 1)).id();
+    wait_for(evod, survivor, [](const v1::Job& j) { return j.checkpoint_generation() >= 0; });
+    id = submit(evod, slow_walk_spec()).id();
+    const v1::Job started = wait_for(evod, id, [](const v1::Job& j) { return j.state() == v1::JOB_STATE_RUNNING; });
+    ASSERT_LT(started.generation(), 0) << "generation 0 ended before evod could be killed: make it longer";
+    evod.kill_now();
+  }
+  {
+    EvodProcess evod(state(), flags);
+    ASSERT_TRUE(evod.start());
+    const v1::Job restarted = wait_for(evod, id, [](const v1::Job& j) { return j.state() == v1::JOB_STATE_RUNNING; });
+    ASSERT_LT(restarted.generation(), 0) << "generation 0 ended before evod could be killed: make it longer";
+    evod.kill_now();
+  }
+  EvodProcess evod(state(), flags);
+  ASSERT_TRUE(evod.start());
+  const v1::Job quarantined = get(evod, id);
+  EXPECT_EQ(quarantined.state(), v1::JOB_STATE_FAILED);
+  EXPECT_NE(quarantined.message().find("quarantined: evod died during each of its last 2 runs"), std::string::npos)
+      << quarantined.message();
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  EXPECT_EQ(get(evod, id).state(), v1::JOB_STATE_FAILED);  // and it stays so
+  // the job beside it died with evod as often, but its first run reached a checkpoint: it is not quarantined
+  EXPECT_NE(get(evod, survivor).state(), v1::JOB_STATE_FAILED);
+}
+
 v1::ListJobsResponse list(EvodProcess& evod, v1::ListJobsRequest::Archived archived) {
   v1::ListJobsRequest request;
   request.set_archived(archived);
@@ -645,6 +735,57 @@ std::vector<std::string> entries(const std::string& dir) {
   std::vector<std::string> names;
   for (const auto& e : std::filesystem::directory_iterator(dir)) names.push_back(e.path().filename().string());
   return names;
+}
+
+TEST_F(Evod, RecoveryListsAJobWithADamagedRecordOrHistoryAndSaysWhatIsLost) {
+  std::string emptied, truncated, intact;
+  {
+    EvodProcess evod(state(), {});
+    ASSERT_TRUE(evod.start());
+    emptied = submit(evod, analytic_spec("sphere", 5, 4, 50, 1)).id();
+    truncated = submit(evod, analytic_spec("sphere", 5, 4, 50, 2)).id();
+    intact = submit(evod, analytic_spec("sphere", 5, 4, 50, 3)).id();
+    for (const std::string& id : {emptied, truncated, intact})
+      wait_for(evod, id, [](const v1::Job& j) { return is_final(j); });
+    EXPECT_EQ(evod.stop(), 0);
+  }
+  const std::string jobs = state() + "/jobs/";
+  ASSERT_TRUE(write_file_atomically(jobs + emptied + "/job.pb", "").is_ok());
+  const std::string whole = read_file(jobs + truncated + "/history.pb").value();
+  ASSERT_TRUE(write_file_atomically(jobs + truncated + "/history.pb", whole.substr(0, whole.size() / 2)).is_ok());
+
+  EvodProcess evod(state(), {});
+  ASSERT_TRUE(evod.start());
+  // the emptied record: listed FAILED under its own id, saying why, and no record of a job "" appears
+  const v1::Job failed = get(evod, emptied);
+  EXPECT_EQ(failed.state(), v1::JOB_STATE_FAILED);
+  EXPECT_NE(failed.message().find("job.pb is not a Job record (0 bytes)"), std::string::npos) << failed.message();
+  EXPECT_FALSE(std::filesystem::exists(jobs + "job.pb"));
+  EXPECT_EQ(ids_of(list(evod, v1::ListJobsRequest::ARCHIVED_EXCLUDED)),
+            (std::vector<std::string>{emptied, truncated, intact}));
+  // the truncated history: served as far as it goes, flagged, and the record says how much is left
+  const v1::Job short_history = get(evod, truncated);
+  EXPECT_EQ(short_history.state(), v1::JOB_STATE_SUCCEEDED);
+  EXPECT_EQ(short_history.generation(), 50);
+  const v1::GetHistoryResponse page = history_page(evod, truncated);
+  EXPECT_TRUE(page.history_incomplete());
+  EXPECT_LT(page.reports_size(), 51);
+  EXPECT_NE(short_history.message().find("history.pb lost reports: " + std::to_string(page.reports_size()) +
+                                         " of its 51 generations are kept"),
+            std::string::npos)
+      << short_history.message();
+  EXPECT_FALSE(history_page(evod, intact).history_incomplete());
+  EXPECT_EQ(history_page(evod, intact).reports_size(), 51);
+  evod.stop();
+  // both are in the log
+  std::ifstream log(state() + ".log");
+  bool record_logged = false, history_logged = false;
+  for (std::string line; std::getline(log, line);) {
+    record_logged |= line.find(emptied + ": cannot be recovered, listed FAILED") != std::string::npos;
+    history_logged |= line.find(truncated + ": history.pb lost reports") != std::string::npos;
+  }
+  EXPECT_TRUE(record_logged);
+  EXPECT_TRUE(history_logged);
 }
 
 TEST_F(Evod, DeleteRefusesALiveJobAndLeavesNothingOfAFinishedOneAcrossARestart) {
