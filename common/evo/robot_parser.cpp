@@ -337,12 +337,12 @@ Status Parser::body_statement(int line, std::span<const std::string_view> t) {
     body.shape.kind = ShapeKind::kCapsule;
     body.shape.radius = f[0].numbers[0];
     body.shape.length = f[1].numbers[0];
-    EVO_RETURN_IF_ERROR(check_in(line, subject, "radius", body.shape.radius, 0.0, true, kMaxShapeSize, "m"));
-    EVO_RETURN_IF_ERROR(check_in(line, subject, "length", body.shape.length, 0.0, true, kMaxShapeSize, "m"));
+    EVO_RETURN_IF_ERROR(check_in(line, subject, "radius", body.shape.radius, kMinShapeSize, false, kMaxShapeSize, "m"));
+    EVO_RETURN_IF_ERROR(check_in(line, subject, "length", body.shape.length, kMinShapeSize, false, kMaxShapeSize, "m"));
     if (f[2].present) {
       const std::string_view a = f[2].word;
       if (a != "x" && a != "y" && a != "z") {
-        return error(line, subject + ": axis = " + std::string(a) + " is not an axis: must be x, y or z");
+        return error(line, subject + ": axis = " + shown(a) + " is not an axis: must be x, y or z");
       }
       body.shape.axis = a == "x" ? 0 : a == "y" ? 1 : 2;
     }
@@ -385,7 +385,7 @@ Status Parser::body_statement(int line, std::span<const std::string_view> t) {
 Status Parser::joint_statement(int line, std::span<const std::string_view> t) {
   if (t.size() < 2) return error(line, "joint: missing the joint's name");
   const std::string name(t[1]);
-  const std::string subject = "joint " + name;
+  const std::string subject = "joint " + shown(name);
   if (!is_name(name)) {
     return error(line, subject + ": name must be 1 to " + std::to_string(kMaxNameLength) +
                            " letters, digits or '_', not starting with a digit");

@@ -30,7 +30,13 @@ void on_ode_message(int errnum, const char* msg, va_list ap) {
   }
 }
 
-// dError and dDebug are fatal in ODE (exit(1) and abort() follow the handler): say so on stderr
+// dError and dDebug are fatal in ODE (exit(1) and abort() follow the handler): say so on stderr.
+// They cannot be made into a failed evaluation: the handler's only way past the abort() is to
+// throw or longjmp out of the middle of an ODE call (dWorldStep, dBodySetMass), which skips the
+// destructors of ODE's C++ frames (undefined behaviour for longjmp) and leaves the world, its
+// step memory arena and the thread's ODE data half-updated, so nothing on this thread could use
+// ODE again. What ODE asserts on is refused instead when a robot is read (parse_robot's limits,
+// docs/ROBOTS.md).
 void on_ode_error(int errnum, const char* msg, va_list ap) {
   std::fprintf(stderr, "evo::sim: fatal ODE error %d: ", errnum);
   std::vfprintf(stderr, msg, ap);

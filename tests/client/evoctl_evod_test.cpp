@@ -5,8 +5,10 @@
 
 #include <algorithm>
 #include <string>
+#include <tuple>
 
 #include "evo/champion.hpp"
+#include "evo/robot.hpp"
 #include "evo_client.hpp"
 #include "run_command.hpp"
 #include "server/evod_process.hpp"
@@ -251,6 +253,30 @@ TEST_F(EvoctlEvod, ErrorsNameTheProblemAndExitWithTheirCode) {
   const Outcome down = testing::run_command(std::string(EVOCTL_PATH) + " info --server 127.0.0.1:1");
   EXPECT_EQ(down.exit_code, client::kExitUnavailable) << down.output;
   EXPECT_NE(down.output.find("is evod running?"), std::string::npos) << down.output;
+}
+
+// bodies too light or small for ODE, which aborted evod once the job ran, are refused at submission
+TEST_F(EvoctlEvod, ARobotBeyondOdesLimitsIsRefusedAndEvodKeepsRunning) {
+  auto quadruped = builtin_robot_text("quadruped");
+  ASSERT_TRUE(quadruped);
+  for (const auto& [from, to, message] : {
+           std::tuple{"capsule radius 0.04 length 0.3            mass 0.5  at 0.3 0.2 0.19",
+                      "sphere 1e-10 mass 0.5 at 0.3 0.2 0.19",
+                      "radius = 1e-10 is out of range: must be in [0.001, 10] m"},
+           std::tuple{"mass 0.5  at 0.3 0.2 0.19", "mass 1e-20  at 0.3 0.2 0.19",
+                      "mass = 1e-20 is out of range: must be in [0.001, 1000] kg"},
+       }) {
+    std::string text(*quadruped);
+    const std::size_t at = text.find(from);
+    ASSERT_NE(at, std::string::npos) << from;
+    text.replace(at, std::string_view(from).size(), to);
+    const std::string robot = dir_.write("tiny.robot", text);
+    const Outcome submit = evoctl(evod_, "submit --preset quadruped-walk --generations 2 --robot " + robot);
+    EXPECT_EQ(submit.exit_code, client::kExitUsage) << submit.output;
+    EXPECT_NE(submit.output.find("walk.robot_file:17: body shank_fl: "), std::string::npos) << submit.output;
+    EXPECT_NE(submit.output.find(message), std::string::npos) << submit.output;
+  }
+  EXPECT_EQ(evoctl(evod_, "info").exit_code, 0);
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 #include "sim/world.hpp"
 #include "physics_fixture.hpp"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -560,6 +561,36 @@ TEST_F(WorldTest, AbsurdActionsAreClampedAndCannotBreakTheWorld) {
   }
   EXPECT_TRUE(same_bits(all_states(*odd), all_states(*sane)));
   EXPECT_TRUE(odd->finite());
+}
+
+// a robot at the corners of the limits (the smallest, lightest bodies on the heaviest, largest one,
+// driven by the strongest, fastest motors) passes ODE's mass checks and steps without ODE aborting
+// the process; its world may still blow up, which step() reports as data (BlowUpIsDetectedWithoutCrashing)
+TEST_F(WorldTest, BodiesAtTheLimitsStepWithoutOdeAssertions) {
+  auto corners = parse_robot(
+      fmt::format("robot corners\n"
+                  "body big box {0} {0} 1 mass {1} at 0 0 5\n"
+                  "body dot sphere {2} mass {3} at 0 0 10\n"
+                  "body chip box {2} {2} {2} mass {3} at 0 4 10\n"
+                  "body pin capsule radius {2} length {2} axis x mass {3} at 0 -4 10\n"
+                  "body rod box {0} {2} {2} mass {3} at 0 0 12\n"
+                  "joint a hinge big dot anchor 0 0 9.9 axis 0 1 0 limits -3 3 torque {4} speed {5}\n"
+                  "joint b universal big chip anchor 0 4 9.9 axes 1 0 0 0 0 1 limits -3 3 -3 3 "
+                  "torque {4} {4} speed {5} {5}\n"
+                  "joint c hinge big pin anchor 0 -4 9.9 axis 1 0 0 limits -3 3 torque {4} speed {5}\n"
+                  "joint d hinge big rod anchor 0 0 11.9 axis 0 0 1 limits -3 3 torque {4} speed {5}\n",
+                  kMaxShapeSize, kMaxBodyMass, kMinShapeSize, kMinBodyMass, kMaxMotorTorque, kMaxMotorSpeed),
+      "corners.robot");
+  ASSERT_TRUE(corners) << corners.status().message();
+  auto w = RobotWorld::create(*corners, physics_params({}));
+  ASSERT_TRUE(w) << w.status().message();
+  std::vector<float> a(static_cast<std::size_t>(w->dof()));
+  for (int i = 0; i < 2000; ++i) {
+    // full speed one way, then the other, every 0.25 s
+    std::fill(a.begin(), a.end(), (i / 50) % 2 == 0 ? 1.0f : -1.0f);
+    ASSERT_TRUE(w->apply_actions(a).is_ok());
+    ASSERT_TRUE(w->step().is_ok());
+  }
 }
 
 // the threading guard is required and single per thread
