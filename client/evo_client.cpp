@@ -15,9 +15,9 @@
 namespace evo::client {
 namespace {
 
-// the whole text of a file, or why it could not be read, naming what the file is for
-Expected<std::string> read_text(const std::filesystem::path& path, const std::string& what) {
-  auto text = read_file(path.string());
+// the whole text of a regular file of at most `max_bytes`, or why it could not be read, naming what the file is for
+Expected<std::string> read_text(const std::filesystem::path& path, const std::string& what, std::size_t max_bytes) {
+  auto text = read_file(path.string(), max_bytes);
   if (!text) return Status(text.status().code(), what + ": " + text.status().message());
   return text;
 }
@@ -367,7 +367,7 @@ Expected<v1::JobSpec> parse_job_json(std::string_view json) {
 }
 
 Expected<v1::JobSpec> load_job_file(const std::string& path) {
-  auto text = read_text(path, "job file");
+  auto text = read_text(path, "job file", kMaxJobFileBytes);
   if (!text) return text.status();
   auto spec = parse_job_json(*text);
   if (!spec) return invalid_argument("job file " + path + ": " + spec.status().message());

@@ -8,6 +8,7 @@
 
 #include <chrono>
 #include <condition_variable>
+#include <cstddef>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -19,6 +20,7 @@
 #include <vector>
 
 #include "evo/command_line.hpp"
+#include "evo/robot.hpp"
 #include "evo/spec_flags.hpp"
 #include "evo/status.hpp"
 #include "evo/v1/evo.grpc.pb.h"
@@ -167,8 +169,11 @@ std::string error_text(const Status& status);
 // lowerCamelCase); an unknown field is an error that names it.
 Expected<v1::JobSpec> parse_job_json(std::string_view json);
 
-// Reads and parses a job file; a walk.robot that names a path (is_robot_path) is resolved against the
-// job file's directory and its text read into walk.robot_file (evo::set_robot).
+// The most bytes a job file may have: room for the longest robot file's text, JSON-escaped.
+inline constexpr std::size_t kMaxJobFileBytes = 4 * kMaxRobotFileBytes;
+
+// Reads and parses a job file (a regular file of at most kMaxJobFileBytes); a walk.robot that names a path
+// (is_robot_path) is resolved against the job file's directory and its text read into walk.robot_file (evo::set_robot).
 Expected<v1::JobSpec> load_job_file(const std::string& path);
 
 // The names `preset()` knows, in the order the help lists them.

@@ -6,6 +6,7 @@
 
 #include <atomic>
 #include <cerrno>
+#include <cstdint>
 #include <cstring>
 
 namespace evo {
@@ -69,15 +70,30 @@ Status write_file_atomically(const std::string& path, std::string_view bytes) {
   return s;
 }
 
-Expected<std::string> read_file(const std::string& path) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+Expected<std::string> read_file(const std::string& path, std::size_t max_bytes) {
+  // O_NONBLOCK so that opening a FIFO does not wait for a writer; a regular file ignores it
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
   if (fd < 0) {
     if (errno == ENOENT) return Status{StatusCode::kNotFound, "cannot open " + path + ": " + std::strerror(errno)};
     return io_error("cannot open", path);
   }
-  std::string text;
   struct stat st {};
-  if (::fstat(fd, &st) == 0 && st.st_size > 0) text.reserve(static_cast<std::size_t>(st.st_size));
+  if (::fstat(fd, &st) != 0) {
+    const Status s = io_error("cannot stat", path);
+    ::close(fd);
+    return s;
+  }
+  if (!S_ISREG(st.st_mode)) {
+    ::close(fd);
+    return invalid_argument(path + " is not a regular file");
+  }
+  const auto too_long = [&](const std::string& size) {
+    ::close(fd);
+    return invalid_argument(path + " has " + size + " bytes: at most " + std::to_string(max_bytes));
+  };
+  if (static_cast<std::uintmax_t>(st.st_size) > max_bytes) return too_long(std::to_string(st.st_size));
+  std::string text;
+  text.reserve(static_cast<std::size_t>(st.st_size));
   char buffer[1 << 16];
   for (;;) {
     const ssize_t n = ::read(fd, buffer, sizeof buffer);
@@ -89,6 +105,8 @@ Expected<std::string> read_file(const std::string& path) {
     }
     if (n == 0) break;
     text.append(buffer, static_cast<std::size_t>(n));
+    // a file that grew while it was read
+    if (text.size() > max_bytes) return too_long("more than " + std::to_string(max_bytes));
   }
   ::close(fd);
   return text;

@@ -1,6 +1,8 @@
 // Files that are replaced whole or not at all, and survive a crash once written.
 #pragma once
 
+#include <cstddef>
+#include <limits>
 #include <string>
 #include <string_view>
 
@@ -14,7 +16,9 @@ namespace evo {
 // file is removed and `path` is left as it was.
 Status write_file_atomically(const std::string& path, std::string_view bytes);
 
-// The whole contents of `path`.
-Expected<std::string> read_file(const std::string& path);
+// The whole contents of `path`, a regular file of at most `max_bytes`: a FIFO, device or directory
+// and a longer file are refused (INVALID_ARGUMENT) before anything is read from them.
+Expected<std::string> read_file(const std::string& path,
+                                std::size_t max_bytes = std::numeric_limits<std::size_t>::max());
 
 }  // namespace evo

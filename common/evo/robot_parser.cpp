@@ -36,6 +36,20 @@ bool is_name(std::string_view s) {
   return std::all_of(s.begin(), s.end(), word_char);
 }
 
+// a token as messages show it: itself when it is a word or a number of at most kMaxNameLength
+// characters, else only its length, so that an error never repeats the contents of a file that
+// is not robot text (a path that names some other file) nor control characters
+std::string shown(std::string_view token) {
+  const auto plain_char = [](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' || c == '.' ||
+           c == '+' || c == '-';
+  };
+  if (token.size() <= static_cast<std::size_t>(kMaxNameLength) && std::all_of(token.begin(), token.end(), plain_char)) {
+    return std::string(token);
+  }
+  return fmt::format("[{} bytes, not shown]", token.size());
+}
+
 // a token that the user meant as a number, even if it is not a valid one ("1.2.3", "-x")
 bool looks_numeric(std::string_view s) {
   if (s.empty()) return false;
@@ -157,14 +171,14 @@ Status Parser::number(int line, const std::string& subject, std::string_view fie
   if (digits.size() > 1 && digits[0] == '+') digits.remove_prefix(1);
   const auto r = std::from_chars(digits.data(), digits.data() + digits.size(), out);
   if (r.ec == std::errc::invalid_argument || r.ptr != digits.data() + digits.size()) {
-    return error(line, subject + ": " + std::string(field) + ": '" + std::string(token) + "' is not a number");
+    return error(line, subject + ": " + std::string(field) + ": '" + shown(token) + "' is not a number");
   }
   if (r.ec == std::errc::result_out_of_range) {
-    return error(
-        line, subject + ": " + std::string(field) + " = " + std::string(token) + " is outside the range of a double");
+    return error(line,
+                 subject + ": " + std::string(field) + " = " + shown(token) + " is outside the range of a double");
   }
   if (!std::isfinite(out)) {
-    return error(line, subject + ": " + std::string(field) + " = " + std::string(token) + " is not finite");
+    return error(line, subject + ": " + std::string(field) + " = " + shown(token) + " is not finite");
   }
   return Status::ok();
 }
@@ -179,12 +193,12 @@ Status Parser::read_fields(int line, const std::string& subject, std::span<const
     const int i = find_spec(specs, t[pos]);
     if (i < 0) {
       if (looks_numeric(t[pos])) {
-        return error(line, subject + ": extra value '" + std::string(t[pos]) + "' after " + last);
+        return error(line, subject + ": extra value '" + shown(t[pos]) + "' after " + last);
       }
       if (specs.empty()) {
-        return error(line, subject + ": unknown field '" + std::string(t[pos]) + "': this statement takes none");
+        return error(line, subject + ": unknown field '" + shown(t[pos]) + "': this statement takes none");
       }
-      return error(line, subject + ": unknown field '" + std::string(t[pos]) + "': expected " + field_list(specs));
+      return error(line, subject + ": unknown field '" + shown(t[pos]) + "': expected " + field_list(specs));
     }
     const FieldSpec& spec = specs[i];
     FieldValue& value = out[i];
@@ -262,15 +276,15 @@ Status Parser::statement(int line, std::span<const std::string_view> t) {
   if (keyword == "joint") return joint_statement(line, t);
   if (keyword == "torso") return torso_statement(line, t);
   if (keyword == "foot") return foot_statement(line, t);
-  return error(line, "unknown statement '" + std::string(keyword) + "': expected robot, body, joint, torso or foot");
+  return error(line, "unknown statement '" + shown(keyword) + "': expected robot, body, joint, torso or foot");
 }
 
 Status Parser::robot_statement(int line, std::span<const std::string_view> t) {
   if (robot_line_ != 0) return error(line, "robot: given twice (first on line " + std::to_string(robot_line_) + ")");
   if (t.size() < 2) return error(line, "robot: missing the robot's name");
-  if (t.size() > 2) return error(line, "robot: extra value '" + std::string(t[2]) + "' after the name");
+  if (t.size() > 2) return error(line, "robot: extra value '" + shown(t[2]) + "' after the name");
   if (!is_name(t[1])) {
-    return error(line, "robot: name '" + std::string(t[1]) + "' must be 1 to " + std::to_string(kMaxNameLength) +
+    return error(line, "robot: name '" + shown(t[1]) + "' must be 1 to " + std::to_string(kMaxNameLength) +
                            " letters, digits or '_', not starting with a digit");
   }
   model_.name = std::string(t[1]);
@@ -281,7 +295,7 @@ Status Parser::robot_statement(int line, std::span<const std::string_view> t) {
 Status Parser::body_statement(int line, std::span<const std::string_view> t) {
   if (t.size() < 2) return error(line, "body: missing the body's name");
   const std::string name(t[1]);
-  const std::string subject = "body " + name;
+  const std::string subject = "body " + shown(name);
   if (!is_name(name)) {
     return error(line, subject + ": name must be 1 to " + std::to_string(kMaxNameLength) +
                            " letters, digits or '_', not starting with a digit");
@@ -318,8 +332,8 @@ Status Parser::body_statement(int line, std::span<const std::string_view> t) {
       }
       EVO_RETURN_IF_ERROR(number(line, subject, field, t[pos], v[k]));
       static constexpr const char* kComponent[] = {" x", " y", " z"};
-      EVO_RETURN_IF_ERROR(
-          check_in(line, subject, sphere ? field : field + kComponent[k], v[k], 0.0, true, kMaxShapeSize, "m"));
+      EVO_RETURN_IF_ERROR(check_in(line, subject, sphere ? field : field + kComponent[k], v[k], kMinShapeSize, false,
+                                   kMaxShapeSize, "m"));
     }
     body.shape.kind = sphere ? ShapeKind::kSphere : ShapeKind::kBox;
     if (sphere) {
@@ -350,12 +364,12 @@ Status Parser::body_statement(int line, std::span<const std::string_view> t) {
     at = &f[4];
     quat = &f[5];
   } else {
-    return error(line, subject + ": shape = " + std::string(shape) + " is not a shape: must be sphere, box or capsule");
+    return error(line, subject + ": shape = " + shown(shape) + " is not a shape: must be sphere, box or capsule");
   }
 
   // mass, placement and orientation
   body.mass = mass->numbers[0];
-  EVO_RETURN_IF_ERROR(check_in(line, subject, "mass", body.mass, 0.0, true, kMaxBodyMass, "kg"));
+  EVO_RETURN_IF_ERROR(check_in(line, subject, "mass", body.mass, kMinBodyMass, false, kMaxBodyMass, "kg"));
   EVO_RETURN_IF_ERROR(position(line, subject, "at", at->numbers, body.position));
   if (quat->present) {
     const std::vector<double>& q = quat->numbers;
@@ -414,8 +428,7 @@ Status Parser::joint_statement(int line, std::span<const std::string_view> t) {
   } else if (type == "fixed") {
     joint.type = JointType::kFixed;
   } else {
-    return error(line,
-                 subject + ": type = " + std::string(type) + " is not a joint type: must be hinge, universal or fixed");
+    return error(line, subject + ": type = " + shown(type) + " is not a joint type: must be hinge, universal or fixed");
   }
 
   // parent and child bodies, resolved by name in finish()
@@ -427,7 +440,7 @@ Status Parser::joint_statement(int line, std::span<const std::string_view> t) {
       return error(line, subject + ": missing the " + kRole[k] + " body (joint NAME TYPE PARENT CHILD ...)");
     }
     if (!is_name(t[pos])) {
-      return error(line, subject + ": " + kRole[k] + " = " + std::string(t[pos]) + " is not a body name");
+      return error(line, subject + ": " + kRole[k] + " = " + shown(t[pos]) + " is not a body name");
     }
     bodies[k] = {std::string(t[pos]), line};
   }
@@ -491,7 +504,7 @@ Status Parser::joint_statement(int line, std::span<const std::string_view> t) {
 Status Parser::torso_statement(int line, std::span<const std::string_view> t) {
   if (torso_.line != 0) return error(line, "torso: given twice (first on line " + std::to_string(torso_.line) + ")");
   if (t.size() < 2) return error(line, "torso: missing the torso body's name");
-  if (t.size() > 2) return error(line, "torso: extra value '" + std::string(t[2]) + "' after the name");
+  if (t.size() > 2) return error(line, "torso: extra value '" + shown(t[2]) + "' after the name");
   torso_ = {std::string(t[1]), line};
   return Status::ok();
 }
@@ -501,8 +514,8 @@ Status Parser::foot_statement(int line, std::span<const std::string_view> t) {
   for (std::size_t k = 1; k < t.size(); ++k) {
     for (const Reference& other : feet_) {
       if (other.name == t[k]) {
-        return error(
-            line, "foot: foot = " + other.name + " is listed twice (also on line " + std::to_string(other.line) + ")");
+        return error(line, "foot: foot = " + shown(other.name) + " is listed twice (also on line " +
+                               std::to_string(other.line) + ")");
       }
     }
     feet_.push_back({std::string(t[k]), line});
@@ -518,13 +531,13 @@ Expected<RobotModel> Parser::finish(int last_line) {
   // the torso: named, or the first body
   if (torso_.line != 0) {
     model_.torso = model_.find_body(torso_.name);
-    if (model_.torso < 0) return error(torso_.line, "torso: torso = " + torso_.name + " is not a known body");
+    if (model_.torso < 0) return error(torso_.line, "torso: torso = " + shown(torso_.name) + " is not a known body");
   }
 
   // the feet
   for (const Reference& f : feet_) {
     const int b = model_.find_body(f.name);
-    if (b < 0) return error(f.line, "foot: foot = " + f.name + " is not a known body");
+    if (b < 0) return error(f.line, "foot: foot = " + shown(f.name) + " is not a known body");
     model_.feet.push_back(b);
   }
 
@@ -539,7 +552,8 @@ Expected<RobotModel> Parser::finish(int last_line) {
       const Reference& r = joint_bodies_[j][k];
       ends[k] = model_.find_body(r.name);
       if (ends[k] < 0) {
-        return error(joint.line, "joint " + joint.name + ": " + kRole[k] + " = " + r.name + " is not a known body");
+        return error(joint.line,
+                     "joint " + joint.name + ": " + kRole[k] + " = " + shown(r.name) + " is not a known body");
       }
     }
     joint.parent = ends[0];

@@ -101,12 +101,8 @@ Status set_robot(const std::string& robot, const std::filesystem::path& base_dir
   }
   std::filesystem::path file(robot);
   if (file.is_relative() && !base_dir.empty()) file = base_dir / file;
-  auto text = read_file(file.string());
+  auto text = read_file(file.string(), kMaxRobotFileBytes);
   if (!text) return Status(text.status().code(), "robot file: " + text.status().message());
-  if (text->size() > kMaxRobotFileBytes) {
-    return invalid_argument(fmt::format("robot file {} has {} bytes: a robot file holds at most {} bytes",
-                                        file.string(), text->size(), kMaxRobotFileBytes));
-  }
   walk->set_robot_file(std::move(*text));
   return Status::ok();
 }

@@ -2,8 +2,10 @@
 // the history CSV, the progress line and the check of a downloaded champion.
 #include <gtest/gtest.h>
 #include <stdlib.h>
+#include <sys/stat.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -105,6 +107,46 @@ TEST(JobFile, AMissingJobFileIsALocalErrorNamingIt) {
   ASSERT_FALSE(spec);
   EXPECT_NE(spec.status().message().find("/nonexistent/job.json"), std::string::npos);
   EXPECT_EQ(exit_code(spec.status()), kExitError);
+}
+
+// a robot or job file that is not a regular file, or too long, is refused before it is read:
+// /dev/zero would be read without end and a FIFO with no writer would wait for one
+TEST(JobFile, OnlyRegularFilesWithinTheLimitAreRead) {
+  TempDir dir;
+  const std::string fifo = dir.file("pipe.robot");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0) << std::strerror(errno);
+  const std::string big = dir.file("big.robot");
+  std::filesystem::resize_file(dir.write("big.robot", ""), kMaxRobotFileBytes + 1);
+  for (const std::string& robot : {std::string("/dev/zero"), fifo, big}) {
+    const std::string job = dir.write("job.json", R"({"walk": {"robot": ")" + robot + R"("}})");
+    const auto spec = load_job_file(job);
+    ASSERT_FALSE(spec) << robot;
+    EXPECT_EQ(spec.status().code(), StatusCode::kInvalidArgument) << robot;
+    EXPECT_NE(spec.status().message().find("walk.robot"), std::string::npos) << spec.status().message();
+    EXPECT_NE(spec.status().message().find(robot), std::string::npos) << spec.status().message();
+  }
+  EXPECT_NE(load_job_file(dir.write("fifo.json", R"({"walk": {"robot": ")" + fifo + R"("}})"))
+                .status()
+                .message()
+                .find("is not a regular file"),
+            std::string::npos);
+  EXPECT_NE(load_job_file(dir.write("big.json", R"({"walk": {"robot": ")" + big + R"("}})"))
+                .status()
+                .message()
+                .find("has 1048577 bytes: at most 1048576"),
+            std::string::npos);
+
+  // the job file itself
+  for (const std::string& job : {std::string("/dev/zero"), fifo}) {
+    const auto spec = load_job_file(job);
+    ASSERT_FALSE(spec) << job;
+    EXPECT_NE(spec.status().message().find("is not a regular file"), std::string::npos) << spec.status().message();
+  }
+  std::filesystem::resize_file(dir.write("huge.json", ""), kMaxJobFileBytes + 1);
+  const auto huge = load_job_file(dir.file("huge.json"));
+  ASSERT_FALSE(huge);
+  EXPECT_NE(huge.status().message().find("at most " + std::to_string(kMaxJobFileBytes)), std::string::npos)
+      << huge.status().message();
 }
 
 // --- presets and flags ---

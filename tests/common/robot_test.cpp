@@ -197,6 +197,24 @@ std::string with_line(int n, const std::string& text) {
   return join(lines);
 }
 
+// a file that is not robot text (a robot path may name any file) is refused without its contents
+// in the message, and so are control characters
+TEST(Robot, ErrorsShowNoTokenThatIsNotAWordOrNumber) {
+  const auto passwd = parse_robot("root:x:0:0:root:/root:/bin/bash\n", "walk.robot_file");
+  ASSERT_FALSE(passwd);
+  EXPECT_EQ(passwd.status().message(),
+            "walk.robot_file:1: unknown statement '[31 bytes, not shown]': expected robot, body, joint, torso or foot");
+  const auto escape = parse_robot(with_line(3, "body b\x1b[2J sphere 0.1 mass 1 at 0 0 0.5"), "t.robot");
+  ASSERT_FALSE(escape);
+  EXPECT_EQ(escape.status().message().find('\x1b'), std::string::npos) << escape.status().message();
+  EXPECT_NE(escape.status().message().find("t.robot:3: body [5 bytes, not shown]: name must be"), std::string::npos)
+      << escape.status().message();
+  // words and numbers are still quoted
+  const auto mas = parse_robot(with_line(3, "body b sphere 0.1 mas 1 at 0 0 0.5"), "t.robot");
+  ASSERT_FALSE(mas);
+  EXPECT_NE(mas.status().message().find("unknown field 'mas'"), std::string::npos) << mas.status().message();
+}
+
 TEST(Robot, BaseRobotParses) {
   const auto m = parse_robot(join(kBase), "t.robot");
   ASSERT_TRUE(m) << m.status().message();
