@@ -17,8 +17,13 @@
 namespace evo::client {
 namespace {
 
-// rows of cells as columns padded to their widest cell, two spaces apart
-std::string table(const std::vector<std::vector<std::string>>& rows) {
+// rows of cells as columns padded to their widest cell, two spaces apart; control characters in a
+// cell (a stored name or label from before they were refused) are escaped, so that they can neither
+// end the output at a NUL nor act on the terminal
+std::string table(std::vector<std::vector<std::string>> rows) {
+  for (auto& row : rows) {
+    for (auto& cell : row) cell = escape_control_characters(cell);
+  }
   std::vector<std::size_t> widths;
   for (const auto& row : rows) {
     widths.resize(std::max(widths.size(), row.size()), 0);
@@ -39,9 +44,9 @@ std::string table(const std::vector<std::vector<std::string>>& rows) {
 // "key: value" lines with the values aligned
 class KeyValues {
  public:
-  void add(std::string key, std::string value) {
+  void add(std::string key, std::string_view value) {
     keys_.push_back(std::move(key));
-    values_.push_back(std::move(value));
+    values_.push_back(escape_control_characters(value));
   }
   std::string str() const {
     std::size_t width = 0;
@@ -63,10 +68,10 @@ v1::JobSpec with_defaults(v1::JobSpec spec) {
   return spec;
 }
 
-// the labels as key=value, sorted by key (map order is unspecified), joined by `separator`
+// the labels as key=value, sorted by key (map order is unspecified), joined by `separator`, control characters escaped
 std::string joined_labels(const v1::JobSpec& spec, std::string_view separator) {
   std::vector<std::string> labels;
-  for (const auto& [k, v] : spec.labels()) labels.push_back(k + "=" + v);
+  for (const auto& [k, v] : spec.labels()) labels.push_back(escape_control_characters(k + "=" + v));
   std::sort(labels.begin(), labels.end());
   std::string joined;
   for (const auto& l : labels) joined += (joined.empty() ? "" : std::string(separator)) + l;
@@ -351,7 +356,7 @@ std::string state_change_text(const v1::Job& job, std::optional<v1::JobState> pr
   if (previous && *previous == v1::JOB_STATE_PAUSED &&
       (job.state() == v1::JOB_STATE_RUNNING || job.state() == v1::JOB_STATE_QUEUED))
     word = job.state() == v1::JOB_STATE_RUNNING ? "resumed" : "resumed, queued";
-  return job.id() + " " + word + (job.message().empty() ? "" : ": " + job.message());
+  return job.id() + " " + word + (job.message().empty() ? "" : ": " + escape_control_characters(job.message()));
 }
 
 std::string labels_text(const v1::Job& job) {

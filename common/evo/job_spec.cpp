@@ -45,10 +45,10 @@ Expected<T> named(const char* field, const std::string& name, const std::pair<co
 // Loads the robot, sizes the controller to it and takes the episode and physics settings.
 Status compile_walk(const v1::WalkSpec& w, const v1::PhysicsSpec& physics, bool goal, JobModel& m) {
   if (!w.has_robot_file() && !builtin_robot_text(w.robot())) {
-    return invalid_argument(fmt::format(
-        "walk.robot = \"{}\" is not a built-in robot: must be one of {}, or send the text of a robot file in "
-        "walk.robot_file",
-        w.robot(), builtin_robot_names()));
+    return invalid_argument(
+        fmt::format("walk.robot = {} is not a built-in robot: must be one of {}, or send the text of a robot file in "
+                    "walk.robot_file",
+                    quoted(w.robot()), builtin_robot_names()));
   }
   auto robot = w.has_robot_file() ? parse_robot(w.robot_file(), "walk.robot_file") : builtin_robot(w.robot());
   if (!robot) return robot.status();
@@ -203,9 +203,16 @@ Status check_label_key(const std::string& key) {
   const bool key_ok = !key.empty() && key.size() <= kMaxLabelKeyBytes &&
                       key.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789._-/") == std::string::npos;
   if (key_ok) return Status::ok();
-  const std::string shown = key.size() <= kMaxLabelKeyBytes ? key : key.substr(0, kMaxLabelKeyBytes) + "...";
   return invalid_argument(
-      fmt::format("labels key \"{}\" is not valid: must be 1-{} bytes of a-z 0-9 . _ - /", shown, kMaxLabelKeyBytes));
+      fmt::format("labels key {} is not valid: must be 1-{} bytes of a-z 0-9 . _ - /", quoted(key), kMaxLabelKeyBytes));
+}
+
+// free text that listings show (the name, label values) holds no control characters, which a terminal would act on
+Status check_printable(std::string_view field, const std::string& value) {
+  const std::size_t at = find_control_character(value);
+  if (at == std::string::npos) return Status::ok();
+  return invalid_argument(
+      fmt::format("{} = {} has a control character at byte {}: must be printable text", field, quoted(value), at));
 }
 
 Status check_labels(const google::protobuf::Map<std::string, std::string>& labels) {
@@ -218,6 +225,7 @@ Status check_labels(const google::protobuf::Map<std::string, std::string>& label
       return invalid_argument(
           fmt::format("labels[\"{}\"] has {} bytes: must be at most {}", key, value.size(), kMaxLabelValueBytes));
     }
+    EVO_RETURN_IF_ERROR(check_printable(fmt::format("labels[\"{}\"]", key), value));
   }
   return Status::ok();
 }
@@ -231,6 +239,7 @@ Expected<JobModel> compile_job(const v1::JobSpec& submitted) {
   fill_spec_defaults(spec, unused_parts(task, strategy));
   EVO_RETURN_IF_ERROR(check_spec_fields(spec));
   EVO_RETURN_IF_ERROR(check_strategy_parts(spec));
+  EVO_RETURN_IF_ERROR(check_printable("name", spec.name()));
   EVO_RETURN_IF_ERROR(check_labels(spec.labels()));
 
   if (task == "walk" || task == "goal") {

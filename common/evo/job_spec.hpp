@@ -85,7 +85,7 @@ inline constexpr std::size_t kMaxLabelValueBytes = 256;
 Status check_label_key(const std::string& key);
 
 // A job's labels against their limits (at most kMaxLabels, each key by check_label_key, values at most
-// kMaxLabelValueBytes), at submission and when they are edited.
+// kMaxLabelValueBytes of text without control characters), at submission and when they are edited.
 Status check_labels(const google::protobuf::Map<std::string, std::string>& labels);
 
 // Rows of the genome matrix are padded to this many floats (128 bytes); see population.hpp.

@@ -15,9 +15,6 @@ using google::protobuf::FieldDescriptor;
 using google::protobuf::Message;
 using google::protobuf::Reflection;
 
-// Longest string value quoted in a message; longer ones are cut with "...".
-constexpr std::size_t kMaxQuotedBytes = 64;
-
 void collect(const Descriptor* d, const std::string& prefix, std::vector<const FieldDescriptor*>& parents,
              std::vector<SpecField>& out) {
   for (int i = 0; i < d->field_count(); ++i) {
@@ -98,11 +95,6 @@ std::string bound_text(double v) {
     text = text.substr(0, digits) + "1e" + std::to_string(text.size() - digits - 1);
   }
   return text;
-}
-
-std::string quoted(std::string_view s) {
-  if (s.size() <= kMaxQuotedBytes) return fmt::format("\"{}\"", s);
-  return fmt::format("\"{}...\" ({} bytes)", s.substr(0, kMaxQuotedBytes), s.size());
 }
 
 template <class T>

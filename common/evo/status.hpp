@@ -1,7 +1,9 @@
 // Status and Expected<T>: how errors cross module boundaries (never exceptions).
 #pragma once
 
+#include <cstddef>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <variant>
 
@@ -45,6 +47,22 @@ inline Status failed_precondition(std::string message) { return {StatusCode::kFa
 
 // The name of a status code, for messages and logs.
 const char* status_code_name(StatusCode code);
+
+// The first control character of `text`, as a byte offset: a C0 byte (below 0x20), DEL (0x7f) or a
+// C1 character (U+0080 to U+009F, in UTF-8); npos when it has none.
+std::size_t find_control_character(std::string_view text);
+
+// `text` with each control character (find_control_character) written as an escape, "\n", "\t",
+// "\r", "\x1b" or "\u009b", so that printing it cannot move the cursor, recolour or clear a terminal.
+std::string escape_control_characters(std::string_view text);
+
+// Longest value that quoted() repeats whole, bytes.
+inline constexpr std::size_t kMaxQuotedBytes = 256;
+
+// A value as an error message quotes it: in double quotes with control characters escaped, and cut
+// after kMaxQuotedBytes with "..." and its full length, "\"abc...\" (10000 bytes)", so that no input
+// makes a message longer than gRPC's metadata allows.
+std::string quoted(std::string_view value);
 
 // A value of type T, or the Status that explains why there is none.
 template <class T>

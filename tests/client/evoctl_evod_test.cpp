@@ -9,6 +9,7 @@
 
 #include "evo/champion.hpp"
 #include "evo/robot.hpp"
+#include "evo/status.hpp"
 #include "evo_client.hpp"
 #include "run_command.hpp"
 #include "server/evod_process.hpp"
@@ -277,6 +278,27 @@ TEST_F(EvoctlEvod, ARobotBeyondOdesLimitsIsRefusedAndEvodKeepsRunning) {
     EXPECT_NE(submit.output.find(message), std::string::npos) << submit.output;
   }
   EXPECT_EQ(evoctl(evod_, "info").exit_code, 0);
+}
+
+// a value of any length is echoed cut short, so that the error still fits gRPC's metadata, and a
+// name or label with control characters is refused with them escaped
+TEST_F(EvoctlEvod, ErrorsQuoteValuesShortAndEscaped) {
+  const Outcome long_robot = evoctl(evod_, "submit --preset humanoid-walk --robot " + std::string(20000, 'a'));
+  EXPECT_EQ(long_robot.exit_code, client::kExitUsage) << long_robot.output.substr(0, 500);
+  EXPECT_NE(long_robot.output.find("walk.robot = \"" + std::string(kMaxQuotedBytes, 'a') + "...\" (20000 bytes)"),
+            std::string::npos)
+      << long_robot.output.substr(0, 500);
+  EXPECT_LT(long_robot.output.size(), 1000u);
+
+  const Outcome escape = evoctl(evod_, "submit --preset sphere --name \"$(printf 'a\\033[2Jb')\"");
+  EXPECT_EQ(escape.exit_code, client::kExitUsage) << escape.output;
+  EXPECT_NE(escape.output.find("name = \"a\\x1b[2Jb\" has a control character at byte 1"), std::string::npos)
+      << escape.output;
+  EXPECT_EQ(escape.output.find('\x1b'), std::string::npos) << escape.output;
+  const Outcome label = evoctl(evod_, "submit --preset sphere --label \"team=$(printf 'a\\nb')\"");
+  EXPECT_EQ(label.exit_code, client::kExitUsage) << label.output;
+  EXPECT_NE(label.output.find("labels[\"team\"] = \"a\\nb\" has a control character"), std::string::npos)
+      << label.output;
 }
 
 }  // namespace

@@ -720,6 +720,35 @@ TEST(List, TheTableShowsTheRobotTheArchivalAndTheLabelsCutToTheirColumn) {
   EXPECT_EQ(lines[2].find("note="), lines[0].find("LABELS"));
 }
 
+// a name or label stored before control characters were refused is shown escaped: a NUL no longer
+// ends the listing and an escape sequence no longer reaches the terminal
+TEST(List, ControlCharactersInNamesAndLabelsAreShownEscaped) {
+  google::protobuf::RepeatedPtrField<v1::Job> jobs;
+  for (int i = 0; i < 3; ++i) {
+    v1::Job& job = *jobs.Add();
+    job.set_id("job-00000" + std::to_string(i + 1));
+    job.mutable_spec()->set_task("sphere");
+    job.set_state(v1::JOB_STATE_SUCCEEDED);
+  }
+  jobs[0].mutable_spec()->set_name(std::string("nul\0here", 8));
+  jobs[1].mutable_spec()->set_name("clear\x1b[2J");
+  (*jobs[1].mutable_spec()->mutable_labels())["note"] = "bell\a";
+  const std::string table = jobs_table(jobs, 0.0);
+  std::string without_newlines = table;
+  std::erase(without_newlines, '\n');
+  EXPECT_EQ(find_control_character(without_newlines), std::string::npos) << table;
+  const std::vector<std::string> lines = split(table, '\n');
+  ASSERT_EQ(lines.size(), 4u) << table;
+  EXPECT_NE(lines[1].find("nul\\x00here"), std::string::npos) << lines[1];
+  EXPECT_NE(lines[2].find("clear\\x1b[2J"), std::string::npos) << lines[2];
+  EXPECT_NE(lines[2].find("note=bell\\x07"), std::string::npos) << lines[2];
+  EXPECT_NE(lines[3].find("job-000003"), std::string::npos) << lines[3];
+  const std::string status = format_job(jobs[1], 0.0);
+  EXPECT_EQ(status.find('\x1b'), std::string::npos) << status;
+  EXPECT_NE(status.find("clear\\x1b[2J"), std::string::npos) << status;
+  EXPECT_EQ(labels_text(jobs[1]).find('\a'), std::string::npos);
+}
+
 // --- JSON output ---
 
 TEST(Status, ARobotJobSaysWhereItsControllersRunAndAnAnalyticOneDoesNot) {

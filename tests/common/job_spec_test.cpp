@@ -242,8 +242,8 @@ TEST(JobSpec, PhysicsAndEpisodeDefaults) {
 struct BadCase {
   const char* name;
   std::function<void(v1::JobSpec&)> edit;
-  const char* field;  // must appear in the message
-  const char* limit;  // must appear in the message
+  std::string field;  // must appear in the message
+  std::string limit;  // must appear in the message
 };
 
 class BadSpec : public ::testing::TestWithParam<BadCase> {};
@@ -383,6 +383,25 @@ INSTANTIATE_TEST_SUITE_P(
                 "at most 128"},
         BadCase{"label_key", [](v1::JobSpec& s) { (*s.mutable_labels())["Team"] = "x"; }, "labels key \"Team\"",
                 "a-z 0-9 . _ - /"},
+        // listings show the name and labels: control characters are refused, and shown escaped
+        BadCase{"name_escape", [](v1::JobSpec& s) { s.set_name("a\x1b[2Jb"); },
+                "name = \"a\\x1b[2Jb\" has a control character at byte 1", "must be printable text"},
+        BadCase{"name_nul", [](v1::JobSpec& s) { s.set_name(std::string("a\0b", 3)); }, "name = \"a\\x00b\"",
+                "control character at byte 1"},
+        BadCase{"name_c1", [](v1::JobSpec& s) { s.set_name("a\xc2\x9b" "2J"); }, "name = \"a\\u009b2J\"",
+                "control character at byte 1"},
+        BadCase{"label_value_newline", [](v1::JobSpec& s) { (*s.mutable_labels())["team"] = "a\nb"; },
+                "labels[\"team\"] = \"a\\nb\" has a control character at byte 1", "must be printable text"},
+        // a value of any length is quoted cut short, with its length
+        BadCase{"long_label_key", [](v1::JobSpec& s) { (*s.mutable_labels())[std::string(10000, 'K')] = "x"; },
+                "labels key \"" + std::string(kMaxQuotedBytes, 'K') + "...\" (10000 bytes) is not valid",
+                "a-z 0-9 . _ - /"},
+        BadCase{"long_robot_name",
+                [](v1::JobSpec& s) { s.set_task("walk"), s.mutable_walk()->set_robot(std::string(10000, 'r')); },
+                "walk.robot = \"" + std::string(kMaxQuotedBytes, 'r') + "...\" (10000 bytes) is not a built-in robot",
+                "must be one of"},
+        BadCase{"long_task", [](v1::JobSpec& s) { s.set_task(std::string(10000, 't')); },
+                "task = \"" + std::string(kMaxQuotedBytes, 't') + "...\" (10000 bytes) is not known", "one of"},
         BadCase{"walk_fall_fraction_1",
                 [](v1::JobSpec& s) { s.set_task("walk"), s.mutable_walk()->set_fall_height_fraction(1.0f); },
                 "walk.fall_height_fraction = 1", "[0, 1)"}),
