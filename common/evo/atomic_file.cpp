@@ -30,18 +30,18 @@ std::string temporary_name(const std::string& path) {
   return path + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(counter.fetch_add(1));
 }
 
+}  // namespace
+
 Status write_all(int fd, std::string_view bytes, const std::string& path) {
   std::size_t done = 0;
   while (done < bytes.size()) {
     const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
     if (n < 0 && errno == EINTR) continue;
-    if (n < 0) return io_error("cannot write", path);
+    if (n < 0) return io_error("cannot write " + std::to_string(bytes.size() - done) + " more bytes to", path);
     done += static_cast<std::size_t>(n);
   }
   return Status::ok();
 }
-
-}  // namespace
 
 Status write_file_atomically(const std::string& path, std::string_view bytes) {
   // write and flush the temporary file

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -211,8 +212,19 @@ Status JobStore::append_report(const std::string& id, const v1::GenerationReport
   const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
   if (fd < 0) return io_error("cannot open", path);
   const std::string bytes = frame(report);
-  const ssize_t n = ::write(fd, bytes.data(), bytes.size());
-  const Status s = n == static_cast<ssize_t>(bytes.size()) ? Status::ok() : io_error("cannot append to", path);
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) {
+    const Status s = io_error("cannot stat", path);
+    ::close(fd);
+    return s;
+  }
+  // a short write (a full disk, a file size limit) is carried on until write says why it stops,
+  // and what it wrote is cut off again, so that the history never ends in part of a frame
+  Status s = write_all(fd, bytes, path);
+  if (!s.is_ok() && ::ftruncate(fd, st.st_size) != 0) {
+    s = Status(s.code(), s.message() + "; cannot cut it back to " + std::to_string(st.st_size) +
+                             " bytes: " + std::strerror(errno));
+  }
   ::close(fd);
   return s;
 }

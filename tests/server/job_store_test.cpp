@@ -2,7 +2,10 @@
 #include "jobs/job_store.hpp"
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 
+#include <csignal>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 
@@ -126,6 +129,38 @@ TEST(JobStore, AJobWithoutAUsableCheckpointStartsAgainWithAnEmptyHistory) {
   EXPECT_EQ((*jobs)[0].checkpoint_generation, -1);
   EXPECT_TRUE((*jobs)[0].history.empty());
   EXPECT_EQ((*jobs)[0].job.state(), v1::JOB_STATE_RUNNING);  // still live: evod queues it again
+}
+
+// a short write (here: the process's file size limit) is reported with why it stopped, not as
+// "Success", and leaves no part of a frame at the end of the history
+TEST(JobStore, AShortAppendSaysWhyAndLeavesTheHistoryAsItWas) {
+  TempDir dir;
+  auto store = JobStore::open(dir.path());
+  ASSERT_TRUE(store) << store.status().message();
+  v1::Job job;
+  job.set_id((*store)->next_id());
+  job.set_state(v1::JOB_STATE_RUNNING);
+  ASSERT_TRUE((*store)->create(job).is_ok());
+  ASSERT_TRUE((*store)->append_report(job.id(), report(0)).is_ok());
+  const std::string history = dir.file("jobs/" + job.id() + "/history.pb");
+  const std::uintmax_t before = fs::file_size(history);
+
+  // room for 3 more bytes of the next frame; SIGXFSZ ignored, so that write() fails with EFBIG
+  rlimit old_limit{};
+  ASSERT_EQ(::getrlimit(RLIMIT_FSIZE, &old_limit), 0);
+  rlimit small = old_limit;
+  small.rlim_cur = static_cast<rlim_t>(before + 3);
+  const auto old_handler = std::signal(SIGXFSZ, SIG_IGN);
+  ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &small), 0);
+  const Status s = (*store)->append_report(job.id(), report(1));
+  ::setrlimit(RLIMIT_FSIZE, &old_limit);
+  std::signal(SIGXFSZ, old_handler);
+
+  ASSERT_FALSE(s.is_ok());
+  EXPECT_NE(s.message().find(history), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find(std::strerror(EFBIG)), std::string::npos) << s.message();
+  EXPECT_EQ(s.message().find("Success"), std::string::npos) << s.message();
+  EXPECT_EQ(fs::file_size(history), before);
 }
 
 }  // namespace
