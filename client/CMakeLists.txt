@@ -2,7 +2,7 @@
 # job files and presets, and the text of evod's messages.
 add_library(evo_client STATIC evo_client.cpp format.cpp)
 target_include_directories(evo_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(evo_client PUBLIC evo_proto evo_common evo_progress)
+target_link_libraries(evo_client PUBLIC evo_proto evo_common evo_progress PRIVATE nlohmann_json::nlohmann_json)
 
 # the presets: job files compiled in, in the order `evoctl submit --help` lists them
 set(EVO_PRESETS humanoid-walk paper-humanoid-walk humanoid-goal quadruped-walk sphere)

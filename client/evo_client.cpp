@@ -1,10 +1,13 @@
 #include "evo_client.hpp"
 
 #include <google/protobuf/util/json_util.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cctype>
 #include <cstdlib>
+#include <optional>
+#include <set>
 #include <thread>
 #include <utility>
 
@@ -20,6 +23,48 @@ Expected<std::string> read_text(const std::filesystem::path& path, const std::st
   auto text = read_file(path.string(), max_bytes);
   if (!text) return Status(text.status().code(), what + ": " + text.status().message());
   return text;
+}
+
+constexpr std::string_view kUtf8ByteOrderMark = "\xef\xbb\xbf";
+
+// the dotted path ("walk.hidden") of the first key that an object of `json` gives twice, which
+// protobuf's JSON parser lets the last one win for a field without presence ("task", a label) and
+// words obscurely for the others; nothing when there is none
+std::optional<std::string> duplicate_key(std::string_view json) {
+  using Event = nlohmann::json::parse_event_t;
+  std::vector<std::set<std::string>> keys;  // of each open object or array (arrays have none)
+  std::vector<std::string> path;            // the key that each open object or array is the value of
+  std::string key;
+  std::optional<std::string> duplicate;
+  const auto visit = [&](int, Event event, nlohmann::json& parsed) {
+    switch (event) {
+      case Event::object_start:
+      case Event::array_start:
+        keys.emplace_back();
+        path.push_back(std::move(key));
+        key.clear();
+        break;
+      case Event::object_end:
+      case Event::array_end:
+        keys.pop_back();
+        path.pop_back();
+        break;
+      case Event::key:
+        key = parsed.get<std::string>();
+        if (!keys.back().insert(key).second && !duplicate) {
+          std::string dotted;
+          for (const std::string& part : path) dotted += part.empty() ? "" : part + ".";
+          duplicate = dotted + key;
+        }
+        break;
+      default:
+        break;
+    }
+    return true;
+  };
+  // only the keys matter: protobuf's parser reads the values
+  const nlohmann::json unused = nlohmann::json::parse(json.begin(), json.end(), visit, /*allow_exceptions=*/false);
+  return duplicate;
 }
 
 std::string upper(std::string_view s) {
@@ -358,6 +403,11 @@ std::string error_text(const Status& status) { return "evoctl: " + status.messag
 // --- job specs ---
 
 Expected<v1::JobSpec> parse_job_json(std::string_view json) {
+  // a byte order mark, which some editors write at the start of UTF-8 files
+  if (json.starts_with(kUtf8ByteOrderMark)) json.remove_prefix(kUtf8ByteOrderMark.size());
+  if (const auto key = duplicate_key(json)) {
+    return invalid_argument("key " + evo::quoted(*key) + " is given twice: each field at most once");
+  }
   v1::JobSpec spec;
   google::protobuf::util::JsonParseOptions options;
   options.ignore_unknown_fields = false;

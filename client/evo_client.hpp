@@ -166,7 +166,8 @@ std::string error_text(const Status& status);
 // --- job specs: files, robots, presets, flags ---
 
 // Parses a job file's text: protobuf's JSON mapping of evo.v1.JobSpec (field names as in the proto or
-// lowerCamelCase); an unknown field is an error that names it.
+// lowerCamelCase), after a UTF-8 byte order mark if it starts with one; an unknown field, and a key
+// given twice in one object, is an error that names it.
 Expected<v1::JobSpec> parse_job_json(std::string_view json);
 
 // The most bytes a job file may have: room for the longest robot file's text, JSON-escaped.

@@ -102,6 +102,31 @@ TEST(JobFile, ARobotPathIsReadIntoRobotFileRelativeToTheJobFile) {
   EXPECT_EQ(exit_code(bad.status()), kExitError);
 }
 
+TEST(JobFile, AByteOrderMarkIsSkipped) {
+  const auto spec = parse_job_json("\xef\xbb\xbf{\"task\": \"sphere\", \"dimensions\": 3}");
+  ASSERT_TRUE(spec) << spec.status().message();
+  EXPECT_EQ(spec->task(), "sphere");
+  EXPECT_EQ(spec->dimensions(), 3);
+}
+
+// protobuf's JSON parser would let the last of two equal keys win without a word
+TEST(JobFile, AKeyGivenTwiceIsAnErrorThatNamesIt) {
+  const auto top = parse_job_json(R"({"seed": 1, "task": "sphere", "seed": 2})");
+  ASSERT_FALSE(top);
+  EXPECT_EQ(top.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(top.status().message().find("key \"seed\" is given twice"), std::string::npos) << top.status().message();
+  const auto inner = parse_job_json(R"({"labels": {"seed": "x"}, "walk": {"hidden": 8, "hidden": 9}, "seed": 3})");
+  ASSERT_FALSE(inner);
+  EXPECT_NE(inner.status().message().find("key \"walk.hidden\" is given twice"), std::string::npos)
+      << inner.status().message();
+  // a field without presence, where protobuf's parser let the last one win
+  const auto task = parse_job_json(R"({"task": "sphere", "task": "rastrigin"})");
+  ASSERT_FALSE(task);
+  EXPECT_NE(task.status().message().find("key \"task\" is given twice"), std::string::npos) << task.status().message();
+  // equal keys in different objects are no duplicate
+  EXPECT_TRUE(parse_job_json(R"({"labels": {"seed": "x"}, "seed": 3})"));
+}
+
 TEST(JobFile, AMissingJobFileIsALocalErrorNamingIt) {
   const auto spec = load_job_file("/nonexistent/job.json");
   ASSERT_FALSE(spec);
