@@ -130,7 +130,7 @@ Status set_robot(const std::string& robot, const std::filesystem::path& base_dir
   }
   std::filesystem::path file(robot);
   if (file.is_relative() && !base_dir.empty()) file = base_dir / file;
-  auto text = read_file(file.string());
+  auto text = read_file(file.string(), kMaxRobotFileBytes);
   if (!text) return Status(text.status().code(), "robot file: " + text.status().message());
   if (auto robot = parse_robot(*text, file.string()); !robot) return robot.status();
   walk->set_robot_file(std::move(*text));

@@ -6,8 +6,11 @@
 #include <algorithm>
 #include <string>
 #include <vector>
+#include <tuple>
 
 #include "evo/champion.hpp"
+#include "evo/robot.hpp"
+#include "evo/status.hpp"
 #include "evo_client.hpp"
 #include "run_command.hpp"
 #include "server/evod_process.hpp"
@@ -308,6 +311,51 @@ TEST_F(EvoctlEvod, ErrorsNameTheProblemAndExitWithTheirCode) {
   const Outcome down = testing::run_command(std::string(EVOCTL_PATH) + " info --server 127.0.0.1:1");
   EXPECT_EQ(down.exit_code, client::kExitUnavailable) << down.output;
   EXPECT_NE(down.output.find("is evod running?"), std::string::npos) << down.output;
+}
+
+// bodies too light or small for ODE, which aborted evod once the job ran, are refused at submission
+TEST_F(EvoctlEvod, ARobotBeyondOdesLimitsIsRefusedAndEvodKeepsRunning) {
+  auto quadruped = builtin_robot_text("quadruped");
+  ASSERT_TRUE(quadruped);
+  for (const auto& [from, to, message] : {
+           std::tuple{"capsule radius 0.04 length 0.3            mass 0.5  at 0.3 0.2 0.19",
+                      "sphere 1e-10 mass 0.5 at 0.3 0.2 0.19",
+                      "radius = 1e-10 is out of range: must be in [0.001, 10] m"},
+           std::tuple{"mass 0.5  at 0.3 0.2 0.19", "mass 1e-20  at 0.3 0.2 0.19",
+                      "mass = 1e-20 is out of range: must be in [0.001, 1000] kg"},
+       }) {
+    std::string text(*quadruped);
+    const std::size_t at = text.find(from);
+    ASSERT_NE(at, std::string::npos) << from;
+    text.replace(at, std::string_view(from).size(), to);
+    const std::string robot = dir_.write("tiny.robot", text);
+    const Outcome submit = evoctl(evod_, "submit --preset quadruped-walk --generations 2 --robot " + robot);
+    EXPECT_EQ(submit.exit_code, client::kExitUsage) << submit.output;
+    EXPECT_NE(submit.output.find("walk.robot_file:17: body shank_fl: "), std::string::npos) << submit.output;
+    EXPECT_NE(submit.output.find(message), std::string::npos) << submit.output;
+  }
+  EXPECT_EQ(evoctl(evod_, "info").exit_code, 0);
+}
+
+// a value of any length is echoed cut short, so that the error still fits gRPC's metadata, and a
+// name or label with control characters is refused with them escaped
+TEST_F(EvoctlEvod, ErrorsQuoteValuesShortAndEscaped) {
+  const Outcome long_robot = evoctl(evod_, "submit --preset humanoid-walk --robot " + std::string(20000, 'a'));
+  EXPECT_EQ(long_robot.exit_code, client::kExitUsage) << long_robot.output.substr(0, 500);
+  EXPECT_NE(long_robot.output.find("walk.robot = \"" + std::string(kMaxQuotedBytes, 'a') + "...\" (20000 bytes)"),
+            std::string::npos)
+      << long_robot.output.substr(0, 500);
+  EXPECT_LT(long_robot.output.size(), 1000u);
+
+  const Outcome escape = evoctl(evod_, "submit --preset sphere --name \"$(printf 'a\\033[2Jb')\"");
+  EXPECT_EQ(escape.exit_code, client::kExitUsage) << escape.output;
+  EXPECT_NE(escape.output.find("name = \"a\\x1b[2Jb\" has a control character at byte 1"), std::string::npos)
+      << escape.output;
+  EXPECT_EQ(escape.output.find('\x1b'), std::string::npos) << escape.output;
+  const Outcome label = evoctl(evod_, "submit --preset sphere --label \"team=$(printf 'a\\nb')\"");
+  EXPECT_EQ(label.exit_code, client::kExitUsage) << label.output;
+  EXPECT_NE(label.output.find("labels[\"team\"] = \"a\\nb\" has a control character"), std::string::npos)
+      << label.output;
 }
 
 }  // namespace

@@ -2,8 +2,10 @@
 // the history CSV, the progress line and the check of a downloaded champion.
 #include <gtest/gtest.h>
 #include <stdlib.h>
+#include <sys/stat.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -100,11 +102,76 @@ TEST(JobFile, ARobotPathIsReadIntoRobotFileRelativeToTheJobFile) {
   EXPECT_EQ(exit_code(bad.status()), kExitError);
 }
 
+TEST(JobFile, AByteOrderMarkIsSkipped) {
+  const auto spec = parse_job_json("\xef\xbb\xbf{\"task\": \"sphere\", \"dimensions\": 3}");
+  ASSERT_TRUE(spec) << spec.status().message();
+  EXPECT_EQ(spec->task(), "sphere");
+  EXPECT_EQ(spec->dimensions(), 3);
+}
+
+// protobuf's JSON parser would let the last of two equal keys win without a word
+TEST(JobFile, AKeyGivenTwiceIsAnErrorThatNamesIt) {
+  const auto top = parse_job_json(R"({"seed": 1, "task": "sphere", "seed": 2})");
+  ASSERT_FALSE(top);
+  EXPECT_EQ(top.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(top.status().message().find("key \"seed\" is given twice"), std::string::npos) << top.status().message();
+  const auto inner = parse_job_json(R"({"labels": {"seed": "x"}, "walk": {"hidden": 8, "hidden": 9}, "seed": 3})");
+  ASSERT_FALSE(inner);
+  EXPECT_NE(inner.status().message().find("key \"walk.hidden\" is given twice"), std::string::npos)
+      << inner.status().message();
+  // a field without presence, where protobuf's parser let the last one win
+  const auto task = parse_job_json(R"({"task": "sphere", "task": "rastrigin"})");
+  ASSERT_FALSE(task);
+  EXPECT_NE(task.status().message().find("key \"task\" is given twice"), std::string::npos) << task.status().message();
+  // equal keys in different objects are no duplicate
+  EXPECT_TRUE(parse_job_json(R"({"labels": {"seed": "x"}, "seed": 3})"));
+}
+
 TEST(JobFile, AMissingJobFileIsALocalErrorNamingIt) {
   const auto spec = load_job_file("/nonexistent/job.json");
   ASSERT_FALSE(spec);
   EXPECT_NE(spec.status().message().find("/nonexistent/job.json"), std::string::npos);
   EXPECT_EQ(exit_code(spec.status()), kExitError);
+}
+
+// a robot or job file that is not a regular file, or too long, is refused before it is read:
+// /dev/zero would be read without end and a FIFO with no writer would wait for one
+TEST(JobFile, OnlyRegularFilesWithinTheLimitAreRead) {
+  TempDir dir;
+  const std::string fifo = dir.file("pipe.robot");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0) << std::strerror(errno);
+  const std::string big = dir.file("big.robot");
+  std::filesystem::resize_file(dir.write("big.robot", ""), kMaxRobotFileBytes + 1);
+  for (const std::string& robot : {std::string("/dev/zero"), fifo, big}) {
+    const std::string job = dir.write("job.json", R"({"walk": {"robot": ")" + robot + R"("}})");
+    const auto spec = load_job_file(job);
+    ASSERT_FALSE(spec) << robot;
+    EXPECT_EQ(spec.status().code(), StatusCode::kInvalidArgument) << robot;
+    EXPECT_NE(spec.status().message().find("walk.robot"), std::string::npos) << spec.status().message();
+    EXPECT_NE(spec.status().message().find(robot), std::string::npos) << spec.status().message();
+  }
+  EXPECT_NE(load_job_file(dir.write("fifo.json", R"({"walk": {"robot": ")" + fifo + R"("}})"))
+                .status()
+                .message()
+                .find("is not a regular file"),
+            std::string::npos);
+  EXPECT_NE(load_job_file(dir.write("big.json", R"({"walk": {"robot": ")" + big + R"("}})"))
+                .status()
+                .message()
+                .find("has 1048577 bytes: at most 1048576"),
+            std::string::npos);
+
+  // the job file itself
+  for (const std::string& job : {std::string("/dev/zero"), fifo}) {
+    const auto spec = load_job_file(job);
+    ASSERT_FALSE(spec) << job;
+    EXPECT_NE(spec.status().message().find("is not a regular file"), std::string::npos) << spec.status().message();
+  }
+  std::filesystem::resize_file(dir.write("huge.json", ""), kMaxJobFileBytes + 1);
+  const auto huge = load_job_file(dir.file("huge.json"));
+  ASSERT_FALSE(huge);
+  EXPECT_NE(huge.status().message().find("at most " + std::to_string(kMaxJobFileBytes)), std::string::npos)
+      << huge.status().message();
 }
 
 // --- presets and flags ---
@@ -910,6 +977,35 @@ TEST(List, TheTableShowsTheRobotTheArchivalAndTheLabelsCutToTheirColumn) {
   // the columns line up: LABELS starts at the same place in every row
   EXPECT_EQ(lines[1].find("arm=none"), lines[0].find("LABELS"));
   EXPECT_EQ(lines[2].find("note="), lines[0].find("LABELS"));
+}
+
+// a name or label stored before control characters were refused is shown escaped: a NUL no longer
+// ends the listing and an escape sequence no longer reaches the terminal
+TEST(List, ControlCharactersInNamesAndLabelsAreShownEscaped) {
+  google::protobuf::RepeatedPtrField<v1::Job> jobs;
+  for (int i = 0; i < 3; ++i) {
+    v1::Job& job = *jobs.Add();
+    job.set_id("job-00000" + std::to_string(i + 1));
+    job.mutable_spec()->set_task("sphere");
+    job.set_state(v1::JOB_STATE_SUCCEEDED);
+  }
+  jobs[0].mutable_spec()->set_name(std::string("nul\0here", 8));
+  jobs[1].mutable_spec()->set_name("clear\x1b[2J");
+  (*jobs[1].mutable_spec()->mutable_labels())["note"] = "bell\a";
+  const std::string table = jobs_table(jobs, 0.0);
+  std::string without_newlines = table;
+  std::erase(without_newlines, '\n');
+  EXPECT_EQ(find_control_character(without_newlines), std::string::npos) << table;
+  const std::vector<std::string> lines = split(table, '\n');
+  ASSERT_EQ(lines.size(), 4u) << table;
+  EXPECT_NE(lines[1].find("nul\\x00here"), std::string::npos) << lines[1];
+  EXPECT_NE(lines[2].find("clear\\x1b[2J"), std::string::npos) << lines[2];
+  EXPECT_NE(lines[2].find("note=bell\\x07"), std::string::npos) << lines[2];
+  EXPECT_NE(lines[3].find("job-000003"), std::string::npos) << lines[3];
+  const std::string status = format_job(jobs[1], 0.0);
+  EXPECT_EQ(status.find('\x1b'), std::string::npos) << status;
+  EXPECT_NE(status.find("clear\\x1b[2J"), std::string::npos) << status;
+  EXPECT_EQ(labels_text(jobs[1]).find('\a'), std::string::npos);
 }
 
 // --- JSON output ---

@@ -197,6 +197,24 @@ std::string with_line(int n, const std::string& text) {
   return join(lines);
 }
 
+// a file that is not robot text (a robot path may name any file) is refused without its contents
+// in the message, and so are control characters
+TEST(Robot, ErrorsShowNoTokenThatIsNotAWordOrNumber) {
+  const auto passwd = parse_robot("root:x:0:0:root:/root:/bin/bash\n", "walk.robot_file");
+  ASSERT_FALSE(passwd);
+  EXPECT_EQ(passwd.status().message(),
+            "walk.robot_file:1: unknown statement '[31 bytes, not shown]': expected robot, body, joint, torso or foot");
+  const auto escape = parse_robot(with_line(3, "body b\x1b[2J sphere 0.1 mass 1 at 0 0 0.5"), "t.robot");
+  ASSERT_FALSE(escape);
+  EXPECT_EQ(escape.status().message().find('\x1b'), std::string::npos) << escape.status().message();
+  EXPECT_NE(escape.status().message().find("t.robot:3: body [5 bytes, not shown]: name must be"), std::string::npos)
+      << escape.status().message();
+  // words and numbers are still quoted
+  const auto mas = parse_robot(with_line(3, "body b sphere 0.1 mas 1 at 0 0 0.5"), "t.robot");
+  ASSERT_FALSE(mas);
+  EXPECT_NE(mas.status().message().find("unknown field 'mas'"), std::string::npos) << mas.status().message();
+}
+
 TEST(Robot, BaseRobotParses) {
   const auto m = parse_robot(join(kBase), "t.robot");
   ASSERT_TRUE(m) << m.status().message();
@@ -287,7 +305,24 @@ std::vector<ErrorCase> error_cases() {
       {"negative mass",
        with_line(3, "body b sphere 0.1 mass -5 at 0 0 0.5"),
        3,
-       {"body b", "mass = -5 is out of range", "(0, 1000] kg"}},
+       {"body b", "mass = -5 is out of range", "[0.001, 1000] kg"}},
+      // ODE asserts (and aborts the process) on bodies this light or small once they move
+      {"tiny mass",
+       with_line(3, "body b sphere 0.1 mass 1e-20 at 0 0 0.5"),
+       3,
+       {"body b", "mass = 1e-20 is out of range", "[0.001, 1000] kg"}},
+      {"tiny radius",
+       with_line(3, "body b sphere 1e-10 mass 1 at 0 0 0.5"),
+       3,
+       {"body b", "radius = 1e-10 is out of range", "[0.001, 10] m"}},
+      {"tiny box size",
+       with_line(2, "body a box 0.2 0.2 0.0005 mass 1 at 0 0 0.1"),
+       2,
+       {"body a", "size z = 0.0005 is out of range", "[0.001, 10] m"}},
+      {"tiny capsule radius",
+       with_line(5, "body c capsule radius 1e-4 length 0.2 mass 1 at 0 0.5 0.5"),
+       5,
+       {"body c", "radius = 0.0001 is out of range", "[0.001, 10] m"}},
       {"zero mass", with_line(3, "body b sphere 0.1 mass 0 at 0 0 0.5"), 3, {"mass = 0 is out of range"}},
       {"heavy mass", with_line(3, "body b sphere 0.1 mass 2000 at 0 0 0.5"), 3, {"mass = 2000 is out of range"}},
       {"negative radius",
