@@ -105,17 +105,20 @@ def state_name(state):
     return evo_pb2.JobState.Name(state).removeprefix("JOB_STATE_").lower()
 
 
-def _job_state(state):
-    """A JobState from its short name ("running"), its enum name or its number."""
-    if isinstance(state, int):
-        return state
-    name = state.upper()
-    if not name.startswith("JOB_STATE_"):
-        name = "JOB_STATE_" + name
-    if name not in evo_pb2.JobState.keys() or name == "JOB_STATE_UNSPECIFIED":
-        known = ", ".join(state_name(s) for s in evo_pb2.JobState.values() if s != evo_pb2.JOB_STATE_UNSPECIFIED)
-        raise ValueError(f'unknown job state "{state}"; the states are: {known}')
-    return evo_pb2.JobState.Value(name)
+def _enum_value(enum, prefix, value, what):
+    """A value of the protobuf enum `enum` from its short name (its name without `prefix`, any case), its name
+    or its number; ValueError naming `what`, the value and the short names otherwise."""
+    names = [name for name in enum.keys() if not name.endswith("_UNSPECIFIED")]
+    if isinstance(value, int) and not isinstance(value, bool):
+        return value
+    if isinstance(value, str):
+        name = value.upper()
+        if not name.startswith(prefix):
+            name = prefix + name
+        if name in names:
+            return enum.Value(name)
+    known = ", ".join(name.removeprefix(prefix).lower() for name in names)
+    raise ValueError(f"{what} {value!r} is not one of: {known}")
 
 
 def _row(message):
@@ -182,10 +185,14 @@ class Client:
         """The job's record (a Job)."""
         return self._call(self.stub.GetJob, evo_pb2.JobRequest(id=job_id))
 
-    def list(self, states=(), labels=None):
+    def list(self, states=(), labels=None, archived="excluded"):
         """Every job (a list of Job, oldest first) in one of `states` (names such as "running"; empty: all)
-        carrying every one of `labels` (a dict)."""
-        request = evo_pb2.ListJobsRequest(states=[_job_state(s) for s in states], labels=labels or {})
+        carrying every one of `labels` (a dict), by archival: "excluded" (the jobs not archived), "only" (the
+        archived ones) or "included" (both)."""
+        request = evo_pb2.ListJobsRequest(
+            states=[_enum_value(evo_pb2.JobState, "JOB_STATE_", s, "job state") for s in states],
+            labels=labels or {},
+            archived=_enum_value(evo_pb2.ListJobsRequest.Archived, "ARCHIVED_", archived, "archived"))
         jobs = []
         while True:
             page = self._call(self.stub.ListJobs, request)
@@ -207,6 +214,36 @@ class Client:
     def resume(self, job_id):
         """Queues a paused job again."""
         return self._call(self.stub.ResumeJob, evo_pb2.JobRequest(id=job_id))
+
+    def extend(self, job_id, generations=None, target_fitness=None, max_seconds=None):
+        """Runs a job that its budget ended (SUCCEEDED) further: the budget fields given replace the job's, and
+        it continues from its final state as if that had been its budget from the start (the record returned
+        is QUEUED or RUNNING). None given: the server's INVALID_ARGUMENT."""
+        budget = evo_pb2.Budget(generations=generations, target_fitness=target_fitness, max_seconds=max_seconds)
+        return self._call(self.stub.ExtendJob, evo_pb2.ExtendJobRequest(id=job_id, budget=budget))
+
+    def delete(self, job_id):
+        """Deletes a finished job with its history, checkpoint and champions; returns its last record. Every
+        later call that names it raises NOT_FOUND."""
+        return self._call(self.stub.DeleteJob, evo_pb2.JobRequest(id=job_id))
+
+    def archive(self, job_id):
+        """Archives a finished job: it keeps all it holds, and list() leaves it out unless asked."""
+        return self._call(self.stub.ArchiveJob, evo_pb2.ArchiveJobRequest(id=job_id, archived=True))
+
+    def unarchive(self, job_id):
+        """Takes a job out of the archive: list() shows it again."""
+        return self._call(self.stub.ArchiveJob, evo_pb2.ArchiveJobRequest(id=job_id, archived=False))
+
+    def update_labels(self, job_id, set=None, remove=()):
+        """Sets the labels of `set` (a dict) and removes the keys of `remove` (a list) on a job in any state;
+        returns its record, whose spec.labels are the labels it then has. Neither given raises ValueError."""
+        if isinstance(remove, str):
+            raise ValueError(f"remove is a list of keys, not the string {remove!r}: remove=[{remove!r}]")
+        if not set and not remove:
+            raise ValueError("update_labels needs labels to set (set={key: value}) or keys to remove (remove=[key])")
+        request = evo_pb2.UpdateJobLabelsRequest(id=job_id, set=set or {}, remove=remove)
+        return self._call(self.stub.UpdateJobLabels, request)
 
     def server_info(self):
         """What the server is and holds (a ServerInfo)."""

@@ -77,6 +77,12 @@ def sphere_job(generations, **fields):
             "es": {"population": 12}, "budget": {"generations": generations}, **fields}
 
 
+def slow_job(generations):
+    """A job whose generations take long enough to act on it while it runs (tenths of a second each)."""
+    return {"task": "rastrigin", "dimensions": 20000, "backend": "cpu", "threads": 1,
+            "es": {"population": 31}, "budget": {"generations": generations}}
+
+
 class EvoClientTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
@@ -195,6 +201,9 @@ class EvoClientTest(unittest.TestCase):
 
     def test_an_unknown_job_is_not_found_in_every_call(self):
         for call in (self.evo.get, self.evo.cancel, self.evo.pause, self.evo.resume, self.evo.history,
+                     self.evo.delete, self.evo.archive, self.evo.unarchive,
+                     lambda job_id: self.evo.extend(job_id, generations=5),
+                     lambda job_id: self.evo.update_labels(job_id, set={"team": "legs"}),
                      lambda job_id: list(self.evo.watch(job_id)),
                      lambda job_id: self.evo.download_champion(job_id, self.path("never.json"))):
             with self.assertRaises(evo_client.EvoError) as missing:
@@ -204,8 +213,7 @@ class EvoClientTest(unittest.TestCase):
         self.assertFalse(os.path.exists(self.path("never.json")))
 
     def test_pause_resume_and_cancel_change_the_state(self):
-        job = self.evo.submit({"task": "rastrigin", "dimensions": 20000, "backend": "cpu", "threads": 1,
-                               "es": {"population": 31}, "budget": {"generations": 5000}})
+        job = self.evo.submit(slow_job(5000))
         self.evo.pause(job.id)
         self.wait_for_state(job.id, evo_pb2.JOB_STATE_PAUSED)
         with self.assertRaises(evo_client.EvoError) as again:
@@ -219,13 +227,105 @@ class EvoClientTest(unittest.TestCase):
             self.evo.cancel(job.id)
         self.assertEqual(ended.exception.code, grpc.StatusCode.FAILED_PRECONDITION)
 
+    def test_extend_continues_a_finished_job_as_if_its_budget_had_been_larger(self):
+        job = self.evo.submit(sphere_job(6))
+        list(self.evo.watch(job.id))
+        before = self.evo.history(job.id)
+        extended = self.evo.extend(job.id, generations=12, target_fitness=1.0, max_seconds=600)
+        self.assertIn(extended.state, (evo_pb2.JOB_STATE_QUEUED, evo_pb2.JOB_STATE_RUNNING))
+        budget = extended.spec.budget
+        self.assertEqual((budget.generations, budget.target_fitness, budget.max_seconds), (12, 1.0, 600))
+        self.assertEqual([r.generation for r in self.evo.watch(job.id, from_generation=7)], list(range(7, 13)))
+        job = self.evo.get(job.id)
+        self.assertEqual(job.state, evo_pb2.JOB_STATE_SUCCEEDED, job.message)
+        self.assertEqual((job.generation, job.generations_budget), (12, 12))
+        rows = self.evo.history(job.id)
+        self.assertEqual([row["generation"] for row in rows], list(range(13)))
+        # the generations run before are kept bit for bit
+        serialized = lambda rows: [evo_pb2.GenerationReport(**row).SerializeToString() for row in rows]
+        self.assertEqual(serialized(rows[:7]), serialized(before))
+        # and the new ones are those of a job that had the larger budget from the start
+        fresh = self.evo.submit(sphere_job(12))
+        list(self.evo.watch(fresh.id))
+        fitness = lambda rows: [(row["max"], row["mean"], row["best_ever"]) for row in rows]
+        self.assertEqual(fitness(rows), fitness(self.evo.history(fresh.id)))
+
+        with self.assertRaises(evo_client.EvoError) as reached:
+            self.evo.extend(job.id, generations=5)
+        self.assertEqual(reached.exception.code, grpc.StatusCode.FAILED_PRECONDITION)
+        self.assertIn("already reached", reached.exception.details)
+        with self.assertRaises(evo_client.EvoError) as nothing:
+            self.evo.extend(job.id)
+        self.assertEqual(nothing.exception.code, grpc.StatusCode.INVALID_ARGUMENT)
+        self.assertIn("budget.generations", nothing.exception.details)
+
+    def test_delete_removes_a_finished_job_for_good(self):
+        job = self.evo.submit(slow_job(5000))
+        for call in (self.evo.delete, self.evo.archive):
+            with self.assertRaises(evo_client.EvoError) as live:
+                call(job.id)
+            self.assertEqual(live.exception.code, grpc.StatusCode.FAILED_PRECONDITION)
+            self.assertIn("only a finished job", live.exception.details)
+        self.evo.cancel(job.id)
+        list(self.evo.watch(job.id))
+        self.assertEqual(self.evo.delete(job.id).state, evo_pb2.JOB_STATE_CANCELLED)
+        for call in (self.evo.get, self.evo.history, self.evo.delete):
+            with self.assertRaises(evo_client.EvoError) as gone:
+                call(job.id)
+            self.assertEqual(gone.exception.code, grpc.StatusCode.NOT_FOUND)
+        self.assertNotIn(job.id, [j.id for j in self.evo.list(archived="included")])
+
+    def test_archive_hides_a_finished_job_from_list_until_unarchived(self):
+        job = self.evo.submit(sphere_job(2))
+        list(self.evo.watch(job.id))
+        ids = lambda **archived: [j.id for j in self.evo.list(**archived)]
+        self.assertTrue(self.evo.archive(job.id).archived)
+        self.assertNotIn(job.id, ids())
+        self.assertIn(job.id, ids(archived="only"))
+        self.assertTrue(all(j.archived for j in self.evo.list(archived="only")))
+        self.assertEqual(sorted(ids(archived="included")), sorted(ids() + ids(archived="only")))
+        # it keeps what it holds, and archiving it again changes nothing
+        self.assertEqual(len(self.evo.history(job.id)), 3)
+        self.assertTrue(self.evo.archive(job.id).archived)
+        self.assertFalse(self.evo.unarchive(job.id).archived)
+        self.assertIn(job.id, ids())
+        self.assertNotIn(job.id, ids(archived="only"))
+        for wrong in ("all", True):
+            with self.assertRaises(ValueError) as unknown:
+                self.evo.list(archived=wrong)
+            self.assertIn(repr(wrong), str(unknown.exception))
+            self.assertIn("excluded, only, included", str(unknown.exception))
+
+    def test_labels_are_set_and_removed(self):
+        job = self.evo.submit(sphere_job(1, labels={"team": "legs"}))
+        labels = lambda job: dict(job.spec.labels)
+        self.assertEqual(labels(self.evo.update_labels(job.id, set={"trial": "3"})), {"team": "legs", "trial": "3"})
+        changed = self.evo.update_labels(job.id, set={"trial": "4"}, remove=["team", "never-there"])
+        self.assertEqual(labels(changed), {"trial": "4"})
+        self.assertEqual(labels(self.evo.get(job.id)), {"trial": "4"})
+        self.assertEqual([j.id for j in self.evo.list(labels={"trial": "4"})], [job.id])
+        # a label the rules refuse changes nothing
+        for refused, named in (({"set": {"Bad Key": "x"}, "remove": ["trial"]}, '"Bad Key"'),
+                               ({"set": {"trial": "5"}, "remove": ["trial"]}, "both set and removed")):
+            with self.assertRaises(evo_client.EvoError) as invalid:
+                self.evo.update_labels(job.id, **refused)
+            self.assertEqual(invalid.exception.code, grpc.StatusCode.INVALID_ARGUMENT)
+            self.assertIn(named, invalid.exception.details)
+        self.assertEqual(labels(self.evo.get(job.id)), {"trial": "4"})
+        # what would change nothing, or remove the wrong keys, never leaves the client
+        with self.assertRaises(ValueError):
+            self.evo.update_labels(job.id)
+        with self.assertRaises(ValueError) as one_string:
+            self.evo.update_labels(job.id, remove="trial")
+        self.assertIn("remove=['trial']", str(one_string.exception))
+
     def test_server_info_is_the_servers(self):
         info = self.evo.server_info()
         version = subprocess.run([EVOD, "--version"], capture_output=True, text=True, check=True).stdout
         self.assertIn(info.version, version)
         self.assertIn("cpu", info.backends)
         self.assertEqual(info.worker_threads, 1)
-        self.assertEqual(info.jobs_total, len(self.evo.list()))
+        self.assertEqual(info.jobs_total, len(self.evo.list(archived="included")))
 
     @unittest.skipUnless(importlib.util.find_spec("pandas"), "pandas is not installed")
     def test_history_frame_is_the_history(self):
@@ -283,8 +383,7 @@ class WatchReconnectionTest(unittest.TestCase):
         address = f"127.0.0.1:{free_port()}"
         evod = self.start_evod(state, address)
         with evo_client.connect(address) as evo:
-            job = evo.submit({"task": "rastrigin", "dimensions": 20000, "backend": "cpu", "threads": 1,
-                              "es": {"population": 31}, "budget": {"generations": 40}})
+            job = evo.submit(slow_job(40))
             generations = []
             for report in evo.watch(job.id):
                 generations.append(report.generation)
