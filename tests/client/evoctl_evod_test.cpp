@@ -331,8 +331,18 @@ TEST_F(EvoctlEvod, ARobotBeyondOdesLimitsIsRefusedAndEvodKeepsRunning) {
     const std::string robot = dir_.write("tiny.robot", text);
     const Outcome submit = evoctl(evod_, "submit --preset quadruped-walk --generations 2 --robot " + robot);
     EXPECT_EQ(submit.exit_code, client::kExitUsage) << submit.output;
-    EXPECT_NE(submit.output.find("walk.robot_file:17: body shank_fl: "), std::string::npos) << submit.output;
+    // evoctl parses the file first and names it; evod, sent the text, names the field
+    EXPECT_NE(submit.output.find(robot + ":17: body shank_fl: "), std::string::npos) << submit.output;
     EXPECT_NE(submit.output.find(message), std::string::npos) << submit.output;
+    v1::JobSpec spec;
+    spec.set_task("walk");
+    spec.mutable_walk()->set_robot_file(text);
+    v1::Job job;
+    const grpc::Status sent = evod_.stub().SubmitJob(testing::context_for(10).get(), spec, &job);
+    EXPECT_EQ(sent.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << sent.error_message();
+    EXPECT_NE(sent.error_message().find("walk.robot_file:17: body shank_fl: " + std::string(message)),
+              std::string::npos)
+        << sent.error_message();
   }
   EXPECT_EQ(evoctl(evod_, "info").exit_code, 0);
 }
